@@ -22,3 +22,11 @@ ci_sizes:
     train_samples: 4000
     eval_samples: 1000
     epochs: 1
+  classifier:           # 8 clips of 4 s, 4 images each, tiny encoder, 1 epoch
+    data:
+      scenarios: {count: 8, duration_s: 4.0}
+      images_per_scenario: 4
+      tile_hw: [32, 32]
+    epochs: 1
+    batch_size: 16
+    latency_runs: 3

@@ -1,0 +1,7 @@
+# Baseline: ResNet-50 (residual convolutions).
+name: resnet50
+timm_name: resnet50
+kwargs: {}
+tiny_kwargs: {layers: [1, 1, 1, 1]}   # +smoke=ci
+pretrained: false
+pretrained_file: null

@@ -1,0 +1,45 @@
+# @package _global_
+# The scenario-difficulty classifier (paper: "Development of Our Scenario Classification Model"):
+#   python -m enead.train +experiment=classifier [classifier/encoder=vit|mobilenet|resnet50]
+# Sizes are chosen so that the default run finishes within 20 minutes on 2 CPU cores
+# (docs/performance.md); on GPUs set classifier.accelerator=gpu classifier.devices=N.
+defaults:
+  - /classifier/encoder: swin_t
+  - _self_
+
+task_name: classifier
+task: enead.classifier.experiment
+sweep_metrics: [test.accuracy, ene_q_kwh_per_100km]
+
+classifier:
+  data:
+    scenarios:            # the scenario dataset (same as +experiment=scenarios: shared cache)
+      count: 160
+      duration_s: 20.0
+    images_per_scenario: 16
+    tile_hw: [48, 64]     # six 48 x 64 camera tiles -> a 96 x 192 stitched image
+    levels: 4             # paper: k = 4
+    labeller: sparsebev   # paper: SparseBEV is the unified detector
+    workers: 2
+  manifest: null
+  head:
+    hidden: [256, 128, 64]   # paper
+    dropout: 0.5             # paper
+  mc:
+    passes: 10               # paper: T = 10
+    threshold: 0.02          # paper: G = 0.02
+  optim:
+    lr: 0.001
+    weight_decay: 0.05
+    warmup_epochs: 1.0
+    label_smoothing: 0.0
+  epochs: 8
+  batch_size: 64
+  val_share: 0.1
+  precision: bf16-mixed
+  accelerator: auto
+  devices: 1
+  strategy: auto
+  threads: 0
+  classification_hz: 20.0
+  latency_runs: 20

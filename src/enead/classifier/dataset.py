@@ -1,0 +1,363 @@
+"""The labelled image dataset of the scenario-difficulty classifier (the paper's three steps).
+
+1. Images: ``images_per_scenario`` frames of each scenario, evenly spaced, rendered as the
+   stitched surround view (enead.classifier.render) and degraded by the scenario's weather and
+   light at its severity (enead.classifier.corruption).
+2. The unified detector (``labeller``, SparseBEV's emulator by default) runs on each scenario;
+   its vehicle NDS over all the scenario's frames scores it. Detections come from the same
+   cache as configuration evaluation, so the labels and the tuner see the same detector runs.
+3. Scenarios sorted by NDS, best first, are cut into ``levels`` equal groups: level 1 is the
+   easiest, ``levels`` the hardest. All images of a scenario share its level, and the
+   scenario dataset's 4:1 train/test split is by scenario.
+
+Layout under ``<cache_dir>/classifier_images/<dataset key>/``: ``images/<scenario key>/
+<frame>.png`` and ``manifest.json`` (written last, atomically). A manifest names every image
+with its sha256; a rebuild verifies them and regenerates exactly the scenarios whose files are
+missing or changed. docs/classifier.md documents the manifest, which is also how real images
+(nuScenes' stitched cameras, for instance) enter: write a manifest of the same format.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import tempfile
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from enead.config.schemas import VehicleEnergyParams, spec
+from enead.perception.zoo import PerceptionConfig
+from enead.utils.run import stream_seed, write_json_atomic
+from enead.world.config import WorldConfig
+from enead.world.dataset import ScenarioRecord, build_dataset
+from enead.world.scenario import ScenarioSetSettings
+
+log = logging.getLogger(__name__)
+
+MANIFEST_FORMAT = 1
+MANIFEST_KIND = "enead-classifier-images"
+IMAGE_VERSION = 1  # bump when rendering or corruption changes: a fresh cache folder is used
+
+
+class ImageDataError(ValueError):
+    """A manifest or image file that is missing, corrupt or malformed; the message names it."""
+
+
+@dataclass
+class ImageSetSettings:
+    scenarios: ScenarioSetSettings = spec(ScenarioSetSettings(), help="the scenario dataset")
+    images_per_scenario: int = spec(16, help="frames rendered per scenario", min=1, max=10000)
+    tile_hw: list[int] = spec(
+        [48, 64], help="height and width of each of the six camera tiles", unit="px"
+    )
+    levels: int = spec(4, help="difficulty levels k (equal groups by NDS)", min=2, max=64)
+    labeller: str = spec("sparsebev", help="the unified detector whose NDS sorts the scenarios")
+    workers: int = spec(2, help="processes rendering images (and generating clips)", min=0)
+
+    def __post_init__(self) -> None:
+        if len(self.tile_hw) != 2 or min(self.tile_hw) < 8:
+            raise ValueError(f"tile_hw = {self.tile_hw}: expected [height, width], each >= 8")
+
+
+@dataclass(frozen=True)
+class ImageItem:
+    path: Path
+    level: int  # 1 = easiest .. k = hardest
+    scenario: str
+
+
+@dataclass
+class ImageManifest:
+    """A loaded manifest: the levels, the image size and every scenario with its images."""
+
+    path: Path
+    levels: int
+    image_hw: tuple[int, int]
+    scenarios: list[dict[str, Any]] = field(default_factory=list)
+
+    def items(self, split: str) -> list[ImageItem]:
+        folder = self.path.parent
+        return [
+            ImageItem(folder / image["file"], int(s["level"]), str(s["key"]))
+            for s in self.scenarios
+            if s["split"] == split
+            for image in s["images"]
+        ]
+
+    @classmethod
+    def load(cls, path: str | Path) -> ImageManifest:
+        path = Path(path)
+        if not path.is_file():
+            raise ImageDataError(f"image manifest {path} does not exist")
+        try:
+            data = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as error:
+            raise ImageDataError(f"image manifest {path} is not readable JSON: {error}") from None
+        if data.get("kind") != MANIFEST_KIND or data.get("format_version") != MANIFEST_FORMAT:
+            raise ImageDataError(
+                f"{path}: not an EneAD image manifest of format {MANIFEST_FORMAT} "
+                f"(kind {data.get('kind')!r}, format {data.get('format_version')!r})"
+            )
+        levels, image_hw = data.get("levels"), data.get("image_hw")
+        if not isinstance(levels, int) or levels < 2:
+            raise ImageDataError(f"{path}: levels = {levels!r}, expected an integer >= 2")
+        if not (isinstance(image_hw, list) and len(image_hw) == 2):
+            raise ImageDataError(f"{path}: image_hw = {image_hw!r}, expected [height, width]")
+        for number, scenario in enumerate(data.get("scenarios", [])):
+            where = f"{path}: scenarios[{number}]"
+            missing = {"key", "split", "level", "images"} - set(scenario)
+            if missing:
+                raise ImageDataError(f"{where} lacks {sorted(missing)}")
+            if scenario["split"] not in ("train", "test"):
+                raise ImageDataError(f"{where}: split {scenario['split']!r}; allowed train, test")
+            level = scenario["level"]
+            if isinstance(level, bool) or not isinstance(level, int) or not 1 <= level <= levels:
+                raise ImageDataError(f"{where}: level {level!r} is outside 1..{levels}")
+        return cls(path, levels, (int(image_hw[0]), int(image_hw[1])), data.get("scenarios", []))
+
+
+def read_image(path: Path, image_hw: tuple[int, int]) -> np.ndarray:
+    """The (H, W, 3) uint8 RGB image at ``path``; a missing, corrupt or wrongly sized file
+    raises ImageDataError naming it."""
+    import cv2
+
+    if not path.is_file():
+        raise ImageDataError(f"image file {path} is missing")
+    image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if image is None:
+        raise ImageDataError(f"image file {path} is corrupt or not an image")
+    if image.shape[:2] != tuple(image_hw):
+        raise ImageDataError(
+            f"image file {path} is {image.shape[1]}x{image.shape[0]} px; the manifest says "
+            f"{image_hw[1]}x{image_hw[0]}"
+        )
+    return image[..., ::-1].copy()  # BGR -> RGB
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def frames_of(frames: int, count: int) -> list[int]:
+    """``count`` frames spread evenly over a clip (the middle of equal parts)."""
+    count = min(count, frames)
+    return sorted({int((i + 0.5) * frames / count) for i in range(count)})
+
+
+def scenario_nds(
+    records: list[ScenarioRecord],
+    zoo: PerceptionConfig,
+    labeller: str,
+    cache_dir: Path,
+    seed: int,
+    step_s: float,
+) -> list[dict[str, float]]:
+    """The labeller's vehicle NDS of each scenario (all its 20 Hz frames), with the clip's
+    duration and distance driven."""
+    from enead.perception.configuration import DetectionCache
+    from enead.perception.emulator import ground_truth
+    from enead.perception.nds import vehicle_metrics
+
+    model = zoo.model(labeller)
+    cache = DetectionCache(cache_dir, seed)
+    scores = []
+    for record in records:
+        branch = zoo.model(model.branches[record.spec.condition]) if model.branches else model
+        clip = record.load()
+        detections = cache.get(branch, record, clip)
+        scores.append(
+            {
+                "vehicle_nds": vehicle_metrics(ground_truth(clip), detections, clip.frames).nds,
+                "duration_s": clip.frames * step_s,
+                "distance_km": float(np.sum(clip.ego_speed_mps) * step_s) / 1000.0,
+            }
+        )
+    return scores
+
+
+def assign_levels(nds: list[float], levels: int) -> list[int]:
+    """Level per scenario: sorted by NDS (best first, ties by position), cut into ``levels``
+    equal groups (sizes differ by at most one); 1 = easiest."""
+    if len(nds) < levels:
+        raise ValueError(f"{len(nds)} scenarios cannot fill {levels} difficulty levels")
+    order = sorted(range(len(nds)), key=lambda i: (-nds[i], i))
+    result = [0] * len(nds)
+    for level, group in enumerate(np.array_split(np.array(order), levels), start=1):
+        for index in group:
+            result[int(index)] = level
+    return result
+
+
+def _render_scenario(
+    record: ScenarioRecord,
+    lane_width_m: float,
+    tile_hw: tuple[int, int],
+    images: int,
+    seed: int,
+    folder: str,
+) -> list[dict[str, Any]]:
+    """Render, corrupt and write one scenario's images (runs in a worker process)."""
+    import cv2
+
+    from enead.classifier.corruption import corrupt
+    from enead.classifier.render import RoadGeometry, SurroundRenderer
+
+    clip = record.load()
+    renderer = SurroundRenderer(RoadGeometry(record.spec.lanes, lane_width_m), tile_hw)
+    out = Path(folder)
+    out.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for frame in frames_of(clip.frames, images):
+        clean = renderer.render(clip, frame)
+        image_seed = int(
+            stream_seed(seed, "classifier-image", record.sha256, frame).generate_state(1)[0]
+        )
+        image = corrupt(clean, record.spec.condition, record.spec.severity, image_seed)
+        target = out / f"{frame:05d}.png"
+        handle, tmp = tempfile.mkstemp(dir=out, prefix=".", suffix=".png")
+        os.close(handle)
+        try:
+            if not cv2.imwrite(tmp, image[..., ::-1]):
+                raise OSError(f"could not write {tmp}")
+            os.replace(tmp, target)
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+        entries.append({"frame": frame, "file": target.name, "sha256": _sha256(target)})
+    return entries
+
+
+def _valid_images(folder: Path, scenario: dict[str, Any]) -> bool:
+    for image in scenario.get("images", []):
+        path = folder / image["file"]
+        if not path.is_file() or _sha256(path) != image.get("sha256"):
+            log.warning("image %s is missing or changed: regenerating its scenario", path)
+            return False
+    return True
+
+
+def build_image_dataset(
+    world: WorldConfig,
+    energy: VehicleEnergyParams,
+    zoo: PerceptionConfig,
+    settings: ImageSetSettings,
+    seed: int,
+    cache_dir: str | Path,
+) -> tuple[ImageManifest, dict[str, Any]]:
+    """Build (or verify and reuse) the labelled images; returns the manifest and statistics."""
+    from tqdm.auto import tqdm
+
+    from enead.perception.configuration import _emulator_hash
+
+    cache_dir = Path(cache_dir)
+    dataset, _ = build_dataset(
+        world, settings.scenarios, seed, energy, cache_dir, workers=settings.workers
+    )
+    records = list(dataset)
+    labeller = zoo.model(settings.labeller)
+    key_payload = {
+        "scenarios": [r.sha256 for r in records],
+        "labeller": [labeller.name, _emulator_hash(labeller)]
+        + [_emulator_hash(zoo.model(b)) for b in sorted(set(labeller.branches.values()))],
+        "settings": {k: v for k, v in asdict(settings).items() if k not in ("workers",)},
+        "image_version": IMAGE_VERSION,
+        "seed": seed,
+    }
+    key = hashlib.sha256(json.dumps(key_payload, sort_keys=True).encode()).hexdigest()[:16]
+    folder = cache_dir / "classifier_images" / key
+    manifest_path = folder / "manifest.json"
+    previous: dict[str, dict[str, Any]] = {}
+    if manifest_path.is_file():
+        try:
+            previous = {s["key"]: s for s in ImageManifest.load(manifest_path).scenarios}
+        except ImageDataError as error:
+            log.warning("%s; rebuilding it", error)
+
+    scores = scenario_nds(records, zoo, settings.labeller, cache_dir, seed, world.step_s)
+    levels = assign_levels([s["vehicle_nds"] for s in scores], settings.levels)
+    tile_hw = (int(settings.tile_hw[0]), int(settings.tile_hw[1]))
+    scenarios, todo = {}, []
+    for record, score, level in zip(records, scores, levels, strict=True):
+        scenario_key = record.path.stem
+        entry = {
+            "key": scenario_key,
+            "index": record.spec.index,
+            "split": record.spec.split,
+            "condition": record.spec.condition,
+            "severity": record.spec.severity,
+            "density_veh_per_km_lane": record.spec.density_veh_per_km_lane,
+            "lanes": record.spec.lanes,
+            **score,
+            "level": level,
+        }
+        old = previous.get(scenario_key)
+        if old is not None and _valid_images(folder, old):
+            entry["images"] = old["images"]
+        else:
+            todo.append(record)
+        scenarios[scenario_key] = entry
+
+    arguments = [
+        (
+            r,
+            world.road.lane_width_m,
+            tile_hw,
+            settings.images_per_scenario,
+            seed,
+            str(folder / "images" / r.path.stem),
+        )
+        for r in todo
+    ]
+    bar = tqdm(total=len(todo), desc="rendering images", unit="scenario", disable=not todo)
+    if settings.workers <= 1 or len(todo) < 2:
+        results = []
+        for args in arguments:
+            results.append(_render_scenario(*args))
+            bar.update()
+    else:
+        with ProcessPoolExecutor(settings.workers, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_render_scenario, *args) for args in arguments]
+            results = []
+            for future in futures:
+                results.append(future.result())
+                bar.update()
+    bar.close()
+    for record, images in zip(todo, results, strict=True):
+        for image in images:
+            image["file"] = f"images/{record.path.stem}/{image['file']}"
+        scenarios[record.path.stem]["images"] = images
+
+    ordered = [scenarios[r.path.stem] for r in records]
+    write_json_atomic(
+        manifest_path,
+        {
+            "format_version": MANIFEST_FORMAT,
+            "kind": MANIFEST_KIND,
+            "levels": settings.levels,
+            "image_hw": [2 * tile_hw[0], 3 * tile_hw[1]],
+            "labeller": settings.labeller,
+            "emulated": True,  # images rendered from SUMO and labels from a detector emulator
+            "scenarios": ordered,
+        },
+    )
+    stats = {
+        "scenarios": len(records),
+        "rendered": len(todo),
+        "reused": len(records) - len(todo),
+        "images": sum(len(s["images"]) for s in ordered),
+    }
+    log.info(
+        "image dataset: %d scenarios (%d reused, %d rendered) -> %s",
+        len(records),
+        stats["reused"],
+        stats["rendered"],
+        manifest_path,
+    )
+    return ImageManifest.load(manifest_path), stats

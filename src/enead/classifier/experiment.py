@@ -1,0 +1,350 @@
+"""Experiment ``classifier``: the scenario-difficulty classifier, trained and evaluated.
+
+``python -m enead.train +experiment=classifier [classifier/encoder=vit|mobilenet|resnet50]``
+builds (or reuses) the labelled images, trains the encoder and head as a LightningModule
+(CSV and TensorBoard logs, a progress bar, checkpoints: rerun into the same run directory and
+it resumes from ``checkpoints/last.ckpt``), tests with MC dropout and writes metrics.json:
+accuracy, the confusion matrix per level, FLOPs per image, Ene-Q at the classification rate,
+CPU latency and the paper's uncertainty analysis. Every figure of the embedded world is
+emulated: images rendered from SUMO, labels from a detector emulator.
+"""
+
+from __future__ import annotations
+
+import logging
+import statistics
+import time
+from collections import Counter, defaultdict
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from enead.classifier.dataset import ImageManifest, ImageSetSettings, build_image_dataset
+from enead.classifier.model import EncoderSettings, HeadSettings, McSettings, OptimSettings
+from enead.config.schemas import spec
+from enead.utils.run import RunContext
+
+log = logging.getLogger(__name__)
+
+CONFIG_KEY = "classifier"
+PRECISIONS = ["32-true", "bf16-mixed", "16-mixed"]
+
+
+@dataclass
+class Settings:
+    data: ImageSetSettings = spec(ImageSetSettings(), help="the labelled image dataset")
+    manifest: str | None = spec(
+        None, help="an image manifest to train on instead of building one (real images)"
+    )
+    encoder: EncoderSettings = spec(EncoderSettings(), help="the image encoder (config group)")
+    head: HeadSettings = spec(HeadSettings(), help="the MLP head")
+    mc: McSettings = spec(McSettings(), help="MC-dropout inference")
+    optim: OptimSettings = spec(OptimSettings(), help="optimiser")
+    epochs: int = spec(8, help="training epochs", min=1)
+    batch_size: int = spec(64, help="batch size", min=1)
+    val_share: float = spec(
+        0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0
+    )
+    precision: str = spec("bf16-mixed", help="Lightning precision", choices=PRECISIONS)
+    accelerator: str = spec("auto", help="Lightning accelerator (cpu, gpu, auto)")
+    devices: Any = spec(1, help="Lightning devices (a count, a list or 'auto')")
+    strategy: str = spec("auto", help="Lightning strategy (ddp for several devices)")
+    threads: int = spec(0, help="torch CPU threads (0 = torch's default)", min=0)
+    classification_hz: float = spec(
+        20.0,
+        help="classification rate for Ene-Q (the sensor rate, as Ene-P counts)",
+        unit="Hz",
+        exclusive_min=0.0,
+    )
+    latency_runs: int = spec(20, help="timed batch-1 CPU inferences for the latency", min=1)
+
+
+def _trainer(context: RunContext, settings: Settings):
+    import pytorch_lightning as pl
+    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
+
+    loggers = [
+        CSVLogger(context.output_dir, name="logs"),
+        TensorBoardLogger(context.output_dir, name="tensorboard"),
+    ]
+    for logger in loggers:
+        context.on_close(lambda logger=logger: logger.finalize("finished"))
+    checkpoints = context.output_dir / "checkpoints"
+    return pl.Trainer(
+        max_epochs=settings.epochs,
+        logger=loggers,
+        default_root_dir=context.output_dir,
+        callbacks=[
+            # last.ckpt links to the newest epoch: one copy of a 300 MB Swin-T state on disk
+            pl.callbacks.ModelCheckpoint(dirpath=checkpoints, save_last="link"),
+            pl.callbacks.LearningRateMonitor(),
+        ],
+        precision=settings.precision,
+        accelerator=settings.accelerator,
+        devices=settings.devices,
+        strategy=settings.strategy,
+        enable_progress_bar=True,
+        enable_model_summary=False,
+        log_every_n_steps=10,
+    ), checkpoints / "last.ckpt"
+
+
+def _mc_test(module, loader) -> tuple[Any, torch.Tensor]:
+    from enead.classifier.uncertainty import McDecision
+
+    parts, truth = [], []
+    module.eval()
+    for images, target in loader:
+        parts.append(module.mc_predict(images.to(module.device)))
+        truth.append(target)
+    cat = {f: torch.cat([getattr(p, f).cpu() for p in parts]) for f in asdict(parts[0])}
+    return McDecision(**cat), torch.cat(truth)
+
+
+def confusion(truth: torch.Tensor, predicted: torch.Tensor, levels: int) -> list[list[int]]:
+    """Rows: true level 1..k; columns: predicted level 1..k."""
+    matrix = torch.zeros(levels, levels, dtype=torch.long)
+    matrix.index_put_((truth, predicted), torch.ones_like(truth), accumulate=True)
+    return matrix.tolist()
+
+
+def condition_oracle_accuracy(manifest: ImageManifest) -> float | None:
+    """Accuracy on test images of the majority training level of each (condition, severity,
+    density band): how much of the labels the scenario's conditions alone explain."""
+    from enead.world.config import density_band
+
+    def cell(s):
+        return (s["condition"], s["severity"], density_band(s["density_veh_per_km_lane"]))
+
+    if any("condition" not in s for s in manifest.scenarios):
+        return None  # a manifest of real images may not name conditions
+    votes: dict[tuple, Counter] = defaultdict(Counter)
+    overall: Counter = Counter()
+    for s in manifest.scenarios:
+        if s["split"] == "train":
+            votes[cell(s)][s["level"]] += len(s["images"])
+            overall[s["level"]] += len(s["images"])
+    right = total = 0
+    for s in manifest.scenarios:
+        if s["split"] == "test":
+            counter = votes.get(cell(s)) or overall
+            right += len(s["images"]) * (counter.most_common(1)[0][0] == s["level"])
+            total += len(s["images"])
+    return right / total if total else None
+
+
+def cpu_latency_ms(module, image_hw: tuple[int, int], runs: int) -> dict[str, float]:
+    """Batch-1 MC inference (encode once, T head passes) on the CPU, in fp32."""
+    import copy
+
+    cpu = copy.deepcopy(module).cpu().float().eval()
+    image = torch.randint(0, 256, (1, 3, *image_hw), dtype=torch.uint8)
+    cpu.mc_predict(image)  # warm-up
+    times = []
+    for _ in range(runs):
+        start = time.perf_counter()
+        cpu.mc_predict(image)
+        times.append(1000.0 * (time.perf_counter() - start))
+    return {"median": statistics.median(times), "p90": float(np.percentile(times, 90))}
+
+
+def flops_per_image(module, image_hw: tuple[int, int]) -> dict[str, float]:
+    """FLOPs (torch's flop counter) of the encoder and of the T head passes, per image."""
+    import copy
+
+    from enead.energy.flops import measure_flops
+
+    cpu = copy.deepcopy(module).cpu().float().eval()
+    image = torch.zeros(1, 3, *image_hw)
+    encoder = measure_flops(cpu.encoder, image)
+    head = measure_flops(cpu.head, torch.zeros(1, cpu.encoder.num_features))
+    passes = cpu.hparams.mc["passes"]
+    return {
+        "encoder": float(encoder),
+        "head_per_pass": float(head),
+        "total": float(encoder + passes * head),
+    }
+
+
+def _reference_flops(
+    encoder: EncoderSettings, head: HeadSettings, passes: int, levels: int
+) -> float:
+    """FLOPs per image of the same encoder at its standard 224 x 224 input (comparable with
+    published figures)."""
+    from enead.classifier.model import create_encoder, make_head
+    from enead.energy.flops import measure_flops
+
+    net = create_encoder(
+        EncoderSettings(**{**asdict(encoder), "pretrained": False, "pretrained_file": None}),
+        (224, 224),
+    ).eval()
+    mlp = make_head(net.num_features, head.hidden, head.dropout, levels).eval()
+    return float(
+        measure_flops(net, torch.zeros(1, 3, 224, 224))
+        + passes * measure_flops(mlp, torch.zeros(1, net.num_features))
+    )
+
+
+def _plots(output_dir: Path, matrix: list[list[int]], manifest: ImageManifest) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from enead.classifier.dataset import read_image
+
+    k = manifest.levels
+    figure, axes = plt.subplots(1, 2, figsize=(12, 4.2), gridspec_kw={"width_ratios": [1, 2]})
+    data = np.array(matrix, dtype=float)
+    shares = data / np.maximum(1.0, data.sum(axis=1, keepdims=True))
+    axes[0].imshow(shares, cmap="Blues", vmin=0, vmax=1)
+    for i in range(k):
+        for j in range(k):
+            axes[0].text(
+                j,
+                i,
+                int(data[i, j]),
+                ha="center",
+                va="center",
+                color="white" if shares[i, j] > 0.5 else "black",
+            )
+    axes[0].set_xticks(range(k), [str(i + 1) for i in range(k)])
+    axes[0].set_yticks(range(k), [str(i + 1) for i in range(k)])
+    axes[0].set_xlabel("predicted level (after the uncertainty override)")
+    axes[0].set_ylabel("true level (1 = easiest)")
+    axes[0].set_title("test confusion matrix")
+    # One test image per level, with its condition: what the classifier sees.
+    tiles = []
+    for level in range(1, k + 1):
+        for s in manifest.scenarios:
+            if s["level"] == level and s["images"]:
+                path = manifest.path.parent / s["images"][len(s["images"]) // 2]["file"]
+                tiles.append(
+                    (
+                        level,
+                        s.get("condition", "?"),
+                        s.get("severity", 0),
+                        read_image(path, manifest.image_hw),
+                    )
+                )
+                break
+    if tiles:
+        axes[1].imshow(np.vstack([t[3] for t in tiles]))
+        h = manifest.image_hw[0]
+        axes[1].set_yticks(
+            [h * (i + 0.5) for i in range(len(tiles))],
+            [f"level {t[0]}: {t[1]} {t[2]}" for t in tiles],
+        )
+        axes[1].set_xticks([])
+        axes[1].set_title("example images (emulated: rendered SUMO scenes)")
+    figure.tight_layout()
+    figure.savefig(output_dir / "classifier.png", dpi=110)
+    plt.close(figure)
+
+
+def run(context: RunContext, settings: Settings) -> dict[str, Any]:
+    import timm
+
+    from enead.classifier.datamodule import ScenarioImageDataModule
+    from enead.classifier.model import DifficultyClassifier
+    from enead.classifier.uncertainty import uncertainty_analysis
+    from enead.energy.perception import ene_p_kwh_per_100km
+
+    if settings.threads:
+        torch.set_num_threads(settings.threads)
+    stats: dict[str, Any] = {}
+    if settings.manifest:
+        manifest = ImageManifest.load(settings.manifest)
+    else:
+        manifest, stats = build_image_dataset(
+            context.shared["world"],
+            context.shared["energy"],
+            context.shared["perception"],
+            settings.data,
+            context.seed,
+            context.cfg.paths.cache_dir,
+        )
+    encoder = settings.encoder
+    if context.smoke:  # a tiny variant of the same architecture
+        encoder = EncoderSettings(
+            **{**asdict(encoder), "kwargs": {**encoder.kwargs, **encoder.tiny_kwargs}}
+        )
+    pretrained_cfg = timm.models.get_pretrained_cfg(encoder.timm_name)
+    mean = tuple(pretrained_cfg.mean) if pretrained_cfg else (0.485, 0.456, 0.406)
+    std = tuple(pretrained_cfg.std) if pretrained_cfg else (0.229, 0.224, 0.225)
+    module = DifficultyClassifier(
+        asdict(encoder),
+        asdict(settings.head),
+        asdict(settings.mc),
+        asdict(settings.optim),
+        manifest.levels,
+        manifest.image_hw,
+        mean,
+        std,
+    )
+    data = ScenarioImageDataModule(manifest, settings.batch_size, settings.val_share, context.seed)
+    trainer, last = _trainer(context, settings)
+    start = time.perf_counter()
+    trainer.fit(module, datamodule=data, ckpt_path=str(last) if last.is_file() else None)
+    train_s = time.perf_counter() - start
+    decision, truth = _mc_test(module, data.test_dataloader())
+    k = manifest.levels
+    matrix = confusion(truth, decision.level, k)
+    flops = flops_per_image(module, manifest.image_hw)
+    seconds = km = 0.0
+    for s in manifest.scenarios:
+        seconds += float(s.get("duration_s", 0.0))
+        km += float(s.get("distance_km", 0.0))
+    device = context.shared["device"]
+    rate_flops_per_s = flops["total"] * settings.classification_hz
+    ene_q = ene_p_kwh_per_100km(rate_flops_per_s * seconds, km, device) if km > 0 else None
+    reference = _reference_flops(encoder, settings.head, settings.mc.passes, k)
+    latency = cpu_latency_ms(module, manifest.image_hw, settings.latency_runs)
+    _plots(context.output_dir, matrix, manifest)
+    metrics = {
+        "emulated": True,
+        "encoder": encoder.name,
+        "timm_name": encoder.timm_name,
+        "levels": k,
+        "image_hw": list(manifest.image_hw),
+        "dataset": {
+            **stats,
+            "manifest": str(manifest.path),
+            "train_images": len(data.train_set),
+            "val_images": len(data.val_set) if data.val_set is not None else 0,
+            "test_images": len(data.test_set),
+        },
+        "test": {
+            "accuracy": float((decision.level == truth).float().mean()),
+            "accuracy_argmax": float((decision.raw_level == truth).float().mean()),
+            "confusion_matrix": matrix,
+            "uncertainty": uncertainty_analysis(decision, truth),
+        },
+        "reference": {"condition_oracle_accuracy": condition_oracle_accuracy(manifest)},
+        "flops_per_image": flops["total"],
+        "flops": flops,
+        "flops_per_image_224": reference,
+        "classification_hz": settings.classification_hz,
+        "ene_q_kwh_per_100km": ene_q,
+        "ene_q_kwh_per_100km_224": (
+            ene_p_kwh_per_100km(reference * settings.classification_hz * seconds, km, device)
+            if km > 0
+            else None
+        ),
+        "device": device.name,
+        "cpu_latency_ms": latency,
+        "train_s": train_s,
+        "epochs": settings.epochs,
+    }
+    log.info(
+        "%s: test accuracy %.3f (argmax %.3f), %.2f GFLOPs/image, Ene-Q %s kWh/100 km",
+        encoder.name,
+        metrics["test"]["accuracy"],
+        metrics["test"]["accuracy_argmax"],
+        flops["total"] / 1e9,
+        f"{ene_q:.4f}" if ene_q is not None else "n/a",
+    )
+    return metrics

@@ -1,0 +1,185 @@
+"""The scenario-difficulty classifier: a timm encoder, an MLP head with dropout, MC-dropout.
+
+h = Encoder(x); P = softmax(MLP(h)); training minimises -log p_y (cross-entropy). At
+inference the encoder runs once and the head T times with its dropout active
+(enead.classifier.uncertainty has the decision rule).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import pytorch_lightning as pl
+import torch
+from torch import nn
+
+from enead.classifier.uncertainty import McDecision, mc_dropout_decision
+from enead.config.schemas import spec
+
+
+@dataclass
+class EncoderSettings:
+    name: str = spec("swin_t", help="short name of the encoder (names the baseline in tables)")
+    timm_name: str = spec("swin_tiny_patch4_window7_224", help="timm model name")
+    kwargs: dict[str, Any] = spec({}, help="extra timm.create_model kwargs (depths, embed_dim...)")
+    tiny_kwargs: dict[str, Any] = spec(
+        {}, help="kwargs over `kwargs` for a tiny variant of the architecture (+smoke=ci runs)"
+    )
+    pretrained: bool = spec(False, help="timm's pretrained weights (needs the hub: internet)")
+    pretrained_file: str | None = spec(
+        None, help="a local checkpoint loaded as timm's pretrained weights (pretrained_cfg_overlay)"
+    )
+
+
+@dataclass
+class HeadSettings:
+    hidden: list[int] = spec([256, 128, 64], help="hidden units of the MLP's linear layers")
+    dropout: float = spec(
+        0.5, help="dropout rate (training and MC passes)", min=0.0, exclusive_max=1.0
+    )
+
+
+@dataclass
+class McSettings:
+    passes: int = spec(10, help="stochastic head passes T", min=1, max=1000)
+    threshold: float = spec(0.02, help="uncertainty threshold G (u > G -> hardest level)", min=0.0)
+
+
+def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.Module:
+    """The timm encoder with its classifier removed (``num_classes=0``: pooled features)."""
+    import timm
+
+    kwargs: dict[str, Any] = {
+        k: list(v) if isinstance(v, tuple) else v for k, v in settings.kwargs.items()
+    }
+    if settings.pretrained_file:
+        from pathlib import Path
+
+        if not Path(settings.pretrained_file).is_file():
+            raise FileNotFoundError(
+                f"encoder.pretrained_file = {settings.pretrained_file}: no such file"
+            )
+        kwargs["pretrained_cfg_overlay"] = {"file": str(settings.pretrained_file)}
+    pretrained = settings.pretrained or bool(settings.pretrained_file)
+    # Transformers fix their token grid at construction (timm: fixed_input_size); build them for
+    # the dataset's image size. Convolutional encoders take any size.
+    default_cfg = timm.models.get_pretrained_cfg(settings.timm_name)
+    if default_cfg is not None and default_cfg.fixed_input_size:
+        kwargs.setdefault("img_size", tuple(image_hw))
+    return timm.create_model(settings.timm_name, pretrained=pretrained, num_classes=0, **kwargs)
+
+
+def make_head(features: int, hidden: list[int], dropout: float, levels: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    width = features
+    for units in hidden:
+        layers += [nn.Linear(width, units), nn.ReLU(), nn.Dropout(dropout)]
+        width = units
+    layers.append(nn.Linear(width, levels))
+    return nn.Sequential(*layers)
+
+
+@dataclass
+class OptimSettings:
+    lr: float = spec(1e-3, help="Adam learning rate", exclusive_min=0.0)
+    weight_decay: float = spec(0.05, help="decoupled weight decay (AdamW; 0 = Adam)", min=0.0)
+    warmup_epochs: float = spec(1.0, help="linear warm-up before the cosine decay", min=0.0)
+    label_smoothing: float = spec(0.0, help="cross-entropy label smoothing", min=0.0, max=0.5)
+
+
+class DifficultyClassifier(pl.LightningModule):
+    def __init__(
+        self,
+        encoder: dict[str, Any],
+        head: dict[str, Any],
+        mc: dict[str, Any],
+        optim: dict[str, Any],
+        levels: int,
+        image_hw: tuple[int, int],
+        mean: tuple[float, float, float],
+        std: tuple[float, float, float],
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters()
+        self.encoder = create_encoder(EncoderSettings(**encoder), tuple(image_hw))
+        self.head = make_head(self.encoder.num_features, head["hidden"], head["dropout"], levels)
+        self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
+        self.levels = levels
+
+    def normalise(self, images: torch.Tensor) -> torch.Tensor:
+        """uint8 (B, 3, H, W) -> the encoder's normalised float input."""
+        return (images.float() / 255.0 - self.mean) / self.std
+
+    def encode(self, images: torch.Tensor) -> torch.Tensor:
+        return self.encoder(self.normalise(images))
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encode(images))
+
+    def _step(self, batch, stage: str) -> torch.Tensor:
+        images, target = batch
+        logits = self(images)
+        loss = nn.functional.cross_entropy(
+            logits.float(), target, label_smoothing=self.hparams.optim["label_smoothing"]
+        )
+        accuracy = (logits.argmax(dim=1) == target).float().mean()
+        self.log(f"{stage}/loss", loss, prog_bar=True, on_epoch=True, on_step=stage == "train")
+        self.log(f"{stage}/accuracy", accuracy, prog_bar=True, on_epoch=True, on_step=False)
+        return loss
+
+    def training_step(self, batch, batch_index):
+        return self._step(batch, "train")
+
+    def validation_step(self, batch, batch_index):
+        self._step(batch, "val")
+
+    def test_step(self, batch, batch_index):
+        self._step(batch, "test")
+
+    @torch.no_grad()
+    def mc_predict(self, images: torch.Tensor) -> McDecision:
+        """Encode once, run the head T times with dropout active, apply the paper's rule."""
+        was_training = self.training
+        self.eval()
+        features = self.encode(images).float()
+        for module in self.head.modules():
+            if isinstance(module, nn.Dropout):
+                module.train()  # only the head's dropout: the encoder stays deterministic
+        passes = self.hparams.mc["passes"]
+        probabilities = torch.stack(
+            [torch.softmax(self.head.float()(features), dim=1) for _ in range(passes)]
+        )
+        self.train(was_training)
+        return mc_dropout_decision(probabilities, self.hparams.mc["threshold"])
+
+    def configure_optimizers(self):
+        optim = self.hparams.optim
+        decay, no_decay = [], []
+        for name, parameter in self.named_parameters():
+            # Norms, biases and position tables are not decayed (timm's and Swin's practice).
+            (no_decay if parameter.ndim <= 1 or "position" in name else decay).append(parameter)
+        optimizer = torch.optim.AdamW(
+            [
+                {"params": decay, "weight_decay": optim["weight_decay"]},
+                {"params": no_decay, "weight_decay": 0.0},
+            ],
+            lr=optim["lr"],
+        )
+        total = max(1, int(self.trainer.estimated_stepping_batches))
+        warmup = min(
+            total - 1, int(optim["warmup_epochs"] * total / max(1, self.trainer.max_epochs))
+        )
+
+        def factor(step: int) -> float:
+            if step < warmup:
+                return (step + 1) / (warmup + 1)
+            progress = (step - warmup) / max(1, total - warmup)
+            return 0.5 * (1.0 + torch.cos(torch.tensor(progress * torch.pi)).item())
+
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, factor)
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": "step"},
+        }

@@ -1,0 +1,1 @@
+"""Tables and figures from finished runs (the end of the data flow)."""

@@ -1,0 +1,100 @@
+"""+experiment=classifier end to end at CI size: metrics, plots, checkpoints, resume, table."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from enead.report.table import tabulate
+
+from .conftest import run_cli
+from .test_train import documented_keys, has_key
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("classifier")
+    done = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=classifier",
+        "+smoke=ci",
+        f"hydra.run.dir={run_dir}",
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    return run_dir, done
+
+
+def test_metrics_json_has_every_documented_key(smoke_run):
+    run_dir, _ = smoke_run
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    keys = documented_keys("classifier")
+    assert len(keys) > 20
+    missing = [key for key in keys if not has_key(metrics, key)]
+    assert not missing, f"documented in docs/metrics.md but not written: {missing}"
+    k = metrics["levels"]
+    matrix = metrics["test"]["confusion_matrix"]
+    assert len(matrix) == k and sum(map(sum, matrix)) == metrics["dataset"]["test_images"]
+    right = sum(matrix[i][i] for i in range(k))
+    assert metrics["test"]["accuracy"] == pytest.approx(right / metrics["dataset"]["test_images"])
+    assert metrics["flops_per_image"] == pytest.approx(
+        metrics["flops"]["encoder"] + 10 * metrics["flops"]["head_per_pass"]
+    )
+    assert metrics["emulated"] is True
+
+
+def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
+    run_dir, _ = smoke_run
+    assert (run_dir / "classifier.png").stat().st_size > 10_000
+    assert (run_dir / "checkpoints" / "last.ckpt").is_file()
+    assert list((run_dir / "logs").rglob("metrics.csv"))
+    assert list((run_dir / "tensorboard").rglob("events.out.tfevents.*"))
+    # A rerun into the same directory resumes: Lightning restores the finished epoch and
+    # trains no further (max_epochs reached), so the run takes no training steps.
+    again = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=classifier",
+        "+smoke=ci",
+        f"hydra.run.dir={run_dir}",
+        timeout=300,
+    )
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "Restoring states from the checkpoint" in again.stdout + again.stderr
+
+
+def test_a_bad_manifest_is_a_config_message(tmp_path):
+    done = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=classifier",
+        "+smoke=ci",
+        f"classifier.manifest={tmp_path / 'none.json'}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
+    assert done.returncode != 0
+    assert "none.json does not exist" in done.stdout + done.stderr
+
+
+def test_table_has_a_row_per_job_and_names_a_failed_one(tmp_path):
+    for job, metrics in (("0", {"encoder": "swin_t", "test": {"accuracy": 0.5}}), ("1", None)):
+        (tmp_path / job).mkdir()
+        if metrics:
+            (tmp_path / job / "metrics.json").write_text(json.dumps(metrics))
+    columns = [
+        {"header": "Encoder", "key": "encoder"},
+        {"header": "Accuracy (%)", "key": "test.accuracy", "scale": 100.0, "format": ".1f"},
+    ]
+    reference = {"swin_t": {"accuracy_pct": 94.9}}
+    header, rows = tabulate(
+        tmp_path,
+        columns,
+        "encoder",
+        reference,
+        [{"header": "paper", "key": "accuracy_pct", "format": ".1f"}],
+    )
+    assert header == ["Encoder", "Accuracy (%)", "paper"]
+    assert rows[0] == ["swin_t", "50.0", "94.9"]
+    assert rows[1][0] == "job 1: failed (no metrics.json)"

@@ -1,0 +1,82 @@
+"""The classifier's LightningModule: timm encoders by config, local weights, MC dropout."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from enead.classifier.model import DifficultyClassifier, EncoderSettings, create_encoder
+
+TINY_SWIN = {"embed_dim": 24, "depths": [1, 1, 1, 1], "num_heads": [1, 1, 1, 1]}
+HW = (64, 96)
+
+
+def module(**encoder) -> DifficultyClassifier:
+    settings = {"name": "swin_t", "timm_name": "swin_tiny_patch4_window7_224", "kwargs": TINY_SWIN}
+    settings.update(encoder)
+    return DifficultyClassifier(
+        settings,
+        {"hidden": [256, 128, 64], "dropout": 0.5},
+        {"passes": 10, "threshold": 0.02},
+        {"lr": 1e-3, "weight_decay": 0.05, "warmup_epochs": 1.0, "label_smoothing": 0.0},
+        levels=4,
+        image_hw=HW,
+        mean=(0.5, 0.5, 0.5),
+        std=(0.25, 0.25, 0.25),
+    )
+
+
+def test_head_is_three_linear_layers_with_dropout_then_the_levels():
+    head = module().head
+    linears = [m for m in head if isinstance(m, torch.nn.Linear)]
+    assert [m.out_features for m in linears] == [256, 128, 64, 4]
+    assert [m.p for m in head if isinstance(m, torch.nn.Dropout)] == [0.5, 0.5, 0.5]
+
+
+def test_mc_predict_encodes_once_and_runs_the_head_t_times():
+    net = module().eval()
+    calls = {"encoder": 0, "head": 0}
+    net.encoder.register_forward_hook(lambda *_: calls.__setitem__("encoder", calls["encoder"] + 1))
+    net.head.register_forward_hook(lambda *_: calls.__setitem__("head", calls["head"] + 1))
+    images = torch.randint(0, 256, (3, 3, *HW), dtype=torch.uint8)
+    torch.manual_seed(0)
+    decision = net.mc_predict(images)
+    assert calls == {"encoder": 1, "head": 10}
+    assert decision.uncertainty.shape == (3,) and (decision.uncertainty > 0).all()  # dropout on
+    assert not any(m.training for m in net.modules())  # eval mode restored, dropout too
+    # Without dropout the passes agree: u = 0 and nothing is overridden.
+    for m in net.head:
+        if isinstance(m, torch.nn.Dropout):
+            m.p = 0.0
+    calm = net.mc_predict(images)
+    assert torch.all(calm.uncertainty == 0) and torch.equal(calm.level, calm.raw_level)
+
+
+@pytest.mark.parametrize(
+    "timm_name, kwargs",
+    [
+        ("vit_base_patch16_224", {"embed_dim": 48, "depth": 1, "num_heads": 1}),
+        ("resnet50", {"layers": [1, 1, 1, 1]}),
+        ("mobilenetv2_100", {}),
+    ],
+)
+def test_baseline_encoders_take_the_dataset_image_size(timm_name, kwargs):
+    encoder = create_encoder(EncoderSettings(timm_name=timm_name, kwargs=kwargs), HW)
+    features = encoder(torch.zeros(2, 3, *HW))
+    assert features.shape == (2, encoder.num_features)
+
+
+def test_local_pretrained_file_is_loaded(tmp_path):
+    source = create_encoder(EncoderSettings(kwargs=TINY_SWIN), HW)
+    path = tmp_path / "swin_tiny_local.pth"
+    torch.save(source.state_dict(), path)
+    loaded = create_encoder(EncoderSettings(kwargs=TINY_SWIN, pretrained_file=str(path)), HW)
+    for key, value in source.state_dict().items():
+        assert torch.equal(loaded.state_dict()[key], value), key
+    fresh = create_encoder(EncoderSettings(kwargs=TINY_SWIN), HW)
+    assert not torch.equal(
+        fresh.state_dict()["patch_embed.proj.weight"],
+        source.state_dict()["patch_embed.proj.weight"],
+    )
+    with pytest.raises(FileNotFoundError, match="no such file"):
+        create_encoder(EncoderSettings(pretrained_file=str(tmp_path / "nope.pth")), HW)
