@@ -1,0 +1,212 @@
+"""One tuning instance as an ask/tell loop (the paper's Algorithm 1, one level).
+
+Two objectives: the first is the cost (computation), the second the quality (accuracy), each
+to minimise or maximise. The two anchors (lowest- and highest-computation configurations)
+are evaluated first; every objective is then min-max normalised with them,
+
+    n(v) = (v - v(anchor_low)) / (v(anchor_high) - v(anchor_low)),
+
+and turned into a minimisation coordinate (n for a minimised objective, 1 - n for a maximised
+one), so both anchors sit at (0, 1) and (1, 0) and the reference point is (1.1, 1.1).
+
+Surrogate: one random forest per objective (surrogate.Forest). Without a prior it is fitted to
+the normalised observations. With a meta prior (the average of the normalised objective
+functions of the instances tuned before, paper eq. "f_meta"), the forest is fitted to the
+residuals observation - prior, so the prediction starts as the prior and each observation
+corrects it where it lands: the instance's own data take over as they arrive.
+
+Acquisition: exact 2-D EHVI (ehvi.py) over every configuration not yet evaluated. A batch of
+q > 1 is chosen by the Kriging believer: each pick is assumed to return its predicted mean and
+the model refitted before the next pick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from enead.tuning.ehvi import ehvi, hypervolume, pareto_front
+from enead.tuning.surrogate import DiscreteSpace, Forest
+
+REFERENCE = np.array([1.1, 1.1])
+DIRECTIONS = ("minimize", "maximize")
+
+
+class TuningError(ValueError):
+    """A bad tuning setup or evaluation; the message names what is wrong."""
+
+
+@dataclass
+class Observation:
+    index: int
+    values: dict[str, float]
+
+
+@dataclass
+class Instance:
+    space: DiscreteSpace
+    objectives: dict[str, str]  # ordered: cost first, quality second
+    anchors: tuple[int, int]  # (lowest-computation, highest-computation) configuration indices
+    seed: int = 0
+    prior: NDArray | None = None  # (N, 2) normalised minimisation coordinates, or None
+    history: list[Observation] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if len(self.objectives) != 2:
+            raise TuningError(
+                f"objectives: exactly two (cost, then quality) are supported, got "
+                f"{list(self.objectives)}"
+            )
+        for name, direction in self.objectives.items():
+            if direction not in DIRECTIONS:
+                raise TuningError(f"objective {name!r}: {direction!r}; allowed {list(DIRECTIONS)}")
+        self.features = self.space.features()
+        size = len(self.features)
+        low, high = self.anchors
+        if not (0 <= low < size and 0 <= high < size) or low == high:
+            raise TuningError(
+                f"anchors {self.anchors}: two different configurations of 0..{size - 1}"
+            )
+        if self.prior is not None and np.shape(self.prior) != (size, 2):
+            raise TuningError(f"prior has shape {np.shape(self.prior)}, expected ({size}, 2)")
+
+    # -- bookkeeping -------------------------------------------------------------------------
+    @property
+    def evaluated(self) -> set[int]:
+        return {o.index for o in self.history}
+
+    def tell(self, index: int, values: dict[str, Any]) -> None:
+        """Record an evaluation; a missing, NaN or non-number objective is refused by name."""
+        checked = {}
+        for name in self.objectives:
+            value = values.get(name)
+            if value is None:
+                raise TuningError(f"the evaluation returned no value for objective {name!r}")
+            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+                raise TuningError(f"objective {name!r} = {value!r} is not a number")
+            if not math.isfinite(float(value)):
+                raise TuningError(f"objective {name!r} = {value} is not finite")
+            checked[name] = float(value)
+        if index in self.evaluated:
+            raise TuningError(f"configuration {index} was already evaluated")
+        self.history.append(Observation(int(index), checked))
+
+    def _anchor_values(self) -> tuple[dict[str, float], dict[str, float]] | None:
+        by_index = {o.index: o.values for o in self.history}
+        low, high = self.anchors
+        if low in by_index and high in by_index:
+            return by_index[low], by_index[high]
+        return None
+
+    def normalise(self, values: dict[str, float]) -> NDArray:
+        """Minimisation coordinates of raw objective values (anchors must be evaluated)."""
+        anchors = self._anchor_values()
+        if anchors is None:
+            raise TuningError("normalisation needs both anchors evaluated")
+        low, high = anchors
+        coordinates = []
+        for name, direction in self.objectives.items():
+            span = high[name] - low[name]
+            n = (values[name] - low[name]) / (span if span != 0 else 1.0)
+            coordinates.append(n if direction == "minimize" else 1.0 - n)
+        return np.array(coordinates)
+
+    def observed(self) -> tuple[NDArray, NDArray]:
+        indices = np.array([o.index for o in self.history], dtype=int)
+        points = np.array([self.normalise(o.values) for o in self.history]).reshape(-1, 2)
+        return indices, points
+
+    # -- the model ---------------------------------------------------------------------------
+    def predict(self, extra: list[tuple[int, NDArray]] = ()) -> tuple[NDArray, NDArray]:
+        """Mean and standard deviation (N, 2) of every configuration's normalised objectives."""
+        indices, points = self.observed()
+        if extra:
+            indices = np.concatenate([indices, [i for i, _ in extra]])
+            points = np.vstack([points, [p for _, p in extra]])
+        base = self.prior[indices] if self.prior is not None else 0.0
+        means, stds = [], []
+        for column in range(2):
+            forest = Forest(self.seed).fit(self.features[indices], (points - base)[:, column])
+            mean, variance = forest.predict(self.features)
+            if self.prior is not None:
+                mean = mean + self.prior[:, column]
+            means.append(mean)
+            stds.append(np.sqrt(variance))
+        return np.column_stack(means), np.column_stack(stds)
+
+    def acquisition(self, extra: list[tuple[int, NDArray]] = ()) -> NDArray:
+        """EHVI of every configuration (evaluated and already chosen ones get -inf)."""
+        mean, std = self.predict(extra)
+        _, points = self.observed()
+        front = np.vstack([points] + [p for _, p in extra]) if extra else points
+        values = ehvi(mean, std, front, REFERENCE)
+        taken = list(self.evaluated) + [i for i, _ in extra]
+        values[taken] = -np.inf
+        return values
+
+    def ask(self, count: int = 1) -> list[int]:
+        """The next ``count`` configurations: the anchors first, then by EHVI."""
+        if count < 1:
+            raise TuningError(f"batch size {count}: ask for at least one configuration")
+        free = len(self.features) - len(self.evaluated)
+        count = min(count, free)
+        picks = [a for a in self.anchors if a not in self.evaluated][:count]
+        if len(picks) == count or self._anchor_values() is None:
+            return picks
+        believed: list[tuple[int, NDArray]] = []
+        while len(picks) < count:
+            scores = self.acquisition(believed)
+            best = int(np.flatnonzero(scores == scores.max())[0])  # ties: lowest index
+            picks.append(best)
+            if len(picks) < count:  # Kriging believer: assume the predicted mean comes back
+                mean, _ = self.predict(believed)
+                believed.append((best, mean[best]))
+        return picks
+
+    def best_improvement(self) -> float:
+        """max EHVI over the unevaluated configurations, relative to the current hypervolume."""
+        if len(self.evaluated) >= len(self.features):
+            return 0.0
+        _, points = self.observed()
+        return float(self.acquisition().max()) / max(hypervolume(points, REFERENCE), 1e-12)
+
+    # -- results -----------------------------------------------------------------------------
+    def pareto(self) -> list[Observation]:
+        _, points = self.observed()
+        front = {tuple(p) for p in pareto_front(points)}
+        return [o for o, p in zip(self.history, points, strict=True) if tuple(p) in front]
+
+    def dictionary(self, thresholds: list[float]) -> dict[float, int]:
+        """Per threshold of the quality objective: the lowest-cost evaluated configuration that
+        meets it; when none does, the highest-computation configuration (the paper's rule)."""
+        cost, quality = self.objectives
+        maximise = self.objectives[quality] == "maximize"
+        result = {}
+        for threshold in thresholds:
+            meeting = [
+                o
+                for o in self.history
+                if (o.values[quality] >= threshold if maximise else o.values[quality] <= threshold)
+            ]
+            sign = 1.0 if self.objectives[cost] == "minimize" else -1.0
+            best = min(meeting, key=lambda o: (sign * o.values[cost], o.index), default=None)
+            result[threshold] = best.index if best is not None else self.anchors[1]
+        return result
+
+    def function_estimate(self) -> NDArray:
+        """This instance's normalised objective function over every configuration: observed
+        values where evaluated, the model's mean elsewhere (the next instance's meta input)."""
+        mean, _ = self.predict()
+        indices, points = self.observed()
+        mean[indices] = points
+        return mean
+
+
+def meta_prior(estimates: list[NDArray]) -> NDArray | None:
+    """The paper's meta-surrogate: the average of the previous instances' normalised
+    objective functions (None for the first instance)."""
+    return np.mean(estimates, axis=0) if estimates else None

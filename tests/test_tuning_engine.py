@@ -1,0 +1,136 @@
+"""One tuning instance (ask/tell): anchors first, normalisation, EHVI picks, the dictionary
+rule, bad evaluations, batches; and the meta prior on a toy knob space with a known optimum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from enead.tuning.engine import Instance, TuningError, meta_prior
+from enead.tuning.surrogate import DiscreteSpace
+
+SPACE = DiscreteSpace.of({"model": ["small", "medium", "large"], "skip": list(range(6))})
+COST = {"small": 1.0, "medium": 3.0, "large": 9.0}
+QUALITY = {"small": 0.50, "medium": 0.65, "large": 0.76}
+
+
+def evaluate(configuration, shift=0.0):
+    """A toy detector: cost falls with skipped frames, accuracy falls a little."""
+    model, skip = configuration["model"], configuration["skip"]
+    return {
+        "flops": COST[model] / (skip + 1),
+        "nds": QUALITY[model] - 0.012 * skip - shift * (model == "small"),
+    }
+
+
+def instance(**kwargs):
+    configurations = SPACE.configurations()
+    low = SPACE.index({"model": "small", "skip": 5})
+    high = SPACE.index({"model": "large", "skip": 0})
+    return Instance(
+        SPACE, {"flops": "minimize", "nds": "maximize"}, (low, high), **kwargs
+    ), configurations
+
+
+def run(tuner, configurations, budget, shift=0.0):
+    for _ in range(budget):
+        picks = tuner.ask()
+        if not picks:
+            break
+        tuner.tell(picks[0], evaluate(configurations[picks[0]], shift))
+    return tuner
+
+
+def test_space_enumerates_and_indexes_every_configuration():
+    configurations = SPACE.configurations()
+    assert len(configurations) == 18
+    assert all(SPACE.index(c) == i for i, c in enumerate(configurations))
+    with pytest.raises(ValueError, match="skip = 7 is outside"):
+        SPACE.index({"model": "small", "skip": 7})
+    with pytest.raises(ValueError, match="empty"):
+        DiscreteSpace.of({})
+
+
+def test_anchors_come_first_and_normalise_to_the_corners():
+    tuner, configurations = instance()
+    assert tuner.ask(2) == list(tuner.anchors)
+    for index in tuner.anchors:
+        tuner.tell(index, evaluate(configurations[index]))
+    _, points = tuner.observed()
+    np.testing.assert_allclose(points, [[0.0, 1.0], [1.0, 0.0]])
+
+
+def test_never_repeats_and_reaches_the_exhaustive_dictionary():
+    thresholds = [0.60, 0.65, 0.70, 0.74, 0.80]
+    tuner, configurations = instance(seed=3)
+    run(tuner, configurations, budget=18)
+    assert len(tuner.evaluated) == 18 and tuner.ask() == []
+    oracle = tuner.dictionary(thresholds)  # everything evaluated: the exhaustive answer
+    # by hand: lowest flops meeting each threshold; 0.80 is unreachable -> the highest anchor
+    for threshold, index in oracle.items():
+        meeting = [i for i, c in enumerate(configurations) if evaluate(c)["nds"] >= threshold]
+        want = (
+            min(meeting, key=lambda i: (evaluate(configurations[i])["flops"], i))
+            if meeting
+            else tuner.anchors[1]
+        )
+        assert index == want, threshold
+
+
+def test_ehvi_finds_more_hypervolume_than_random_search():
+    from enead.tuning.ehvi import hypervolume
+    from enead.tuning.engine import REFERENCE
+
+    bo, rnd = [], []
+    for seed in range(8):
+        tuner, configurations = instance(seed=seed)
+        run(tuner, configurations, budget=8)
+        bo.append(hypervolume(tuner.observed()[1], REFERENCE))
+        random_search, _ = instance(seed=seed)
+        others = [i for i in range(18) if i not in random_search.anchors]
+        rng = np.random.default_rng(seed)
+        for index in [*random_search.anchors, *rng.permutation(others)[:6]]:
+            random_search.tell(int(index), evaluate(configurations[int(index)]))
+        rnd.append(hypervolume(random_search.observed()[1], REFERENCE))
+    assert np.median(bo) > np.median(rnd)
+
+
+def test_bad_evaluations_name_the_objective():
+    tuner, _ = instance()
+    for values, message in (
+        ({"flops": 1.0}, "no value for objective 'nds'"),
+        ({"flops": 1.0, "nds": float("nan")}, "'nds' = nan is not finite"),
+        ({"flops": "x", "nds": 0.5}, "'flops' = 'x' is not a number"),
+    ):
+        with pytest.raises(TuningError, match=message):
+            tuner.tell(0, values)
+    with pytest.raises(TuningError, match="exactly two"):
+        Instance(SPACE, {"flops": "minimize"}, (0, 1))
+    with pytest.raises(TuningError, match="'best'"):
+        Instance(SPACE, {"flops": "best", "nds": "maximize"}, (0, 1))
+    with pytest.raises(TuningError, match="anchors"):
+        Instance(SPACE, {"flops": "minimize", "nds": "maximize"}, (0, 99))
+
+
+def test_a_batch_is_distinct_configurations():
+    tuner, configurations = instance(seed=1)
+    for index in tuner.ask(2):
+        tuner.tell(index, evaluate(configurations[index]))
+    batch = tuner.ask(4)
+    assert len(batch) == len(set(batch)) == 4 and not set(batch) & tuner.evaluated
+
+
+def test_meta_prior_is_the_mean_of_previous_estimates_and_predicts_before_data():
+    first, configurations = instance(seed=0)
+    run(first, configurations, budget=18)
+    estimate = first.function_estimate()
+    prior = meta_prior([estimate, estimate + 0.1])
+    np.testing.assert_allclose(prior, estimate + 0.05)
+    assert meta_prior([]) is None
+    second, _ = instance(seed=0, prior=estimate)
+    for index in second.ask(2):
+        second.tell(index, evaluate(configurations[index], shift=0.02))
+    mean, _ = second.predict()
+    # With only the anchors seen, the prediction is the prior corrected near the anchors.
+    far = [i for i in range(18) if configurations[i]["model"] == "medium"]
+    np.testing.assert_allclose(mean[far], estimate[far], atol=0.35)
