@@ -54,6 +54,7 @@ class Instance:
     seed: int = 0
     prior: NDArray | None = None  # (N, 2) normalised minimisation coordinates, or None
     history: list[Observation] = field(default_factory=list)
+    failed: set[int] = field(default_factory=set)  # evaluations that failed: never re-asked
 
     def __post_init__(self) -> None:
         if len(self.objectives) != 2:
@@ -78,6 +79,19 @@ class Instance:
     @property
     def evaluated(self) -> set[int]:
         return {o.index for o in self.history}
+
+    @property
+    def done(self) -> set[int]:
+        """Configurations not to propose again: evaluated or failed."""
+        return self.evaluated | self.failed
+
+    def tell_failure(self, index: int) -> None:
+        if index in self.anchors:
+            raise TuningError(
+                f"anchor configuration {index} failed: without both anchors the objectives "
+                "cannot be normalised"
+            )
+        self.failed.add(int(index))
 
     def tell(self, index: int, values: dict[str, Any]) -> None:
         """Record an evaluation; a missing, NaN or non-number objective is refused by name."""
@@ -144,7 +158,7 @@ class Instance:
         _, points = self.observed()
         front = np.vstack([points] + [p for _, p in extra]) if extra else points
         values = ehvi(mean, std, front, REFERENCE)
-        taken = list(self.evaluated) + [i for i, _ in extra]
+        taken = list(self.done) + [i for i, _ in extra]
         values[taken] = -np.inf
         return values
 
@@ -152,9 +166,9 @@ class Instance:
         """The next ``count`` configurations: the anchors first, then by EHVI."""
         if count < 1:
             raise TuningError(f"batch size {count}: ask for at least one configuration")
-        free = len(self.features) - len(self.evaluated)
+        free = len(self.features) - len(self.done)
         count = min(count, free)
-        picks = [a for a in self.anchors if a not in self.evaluated][:count]
+        picks = [a for a in self.anchors if a not in self.done][:count]
         if len(picks) == count or self._anchor_values() is None:
             return picks
         believed: list[tuple[int, NDArray]] = []
@@ -169,7 +183,7 @@ class Instance:
 
     def best_improvement(self) -> float:
         """max EHVI over the unevaluated configurations, relative to the current hypervolume."""
-        if len(self.evaluated) >= len(self.features):
+        if len(self.done) >= len(self.features):
             return 0.0
         _, points = self.observed()
         return float(self.acquisition().max()) / max(hypervolume(points, REFERENCE), 1e-12)

@@ -1,0 +1,40 @@
+"""The sweeper's config (``hydra.sweeper.*``), registered as ``hydra/sweeper=enead_bo``.
+
+docs/tuning.md documents every field; enead.tuning.sweep checks them at set-up. (No
+``from __future__ import annotations`` here: OmegaConf reads these annotations as types.)
+"""
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from hydra.core.config_store import ConfigStore
+
+
+@dataclass
+class EneadBOSweeperConf:
+    _target_: str = "hydra_plugins.enead_bo_sweeper.sweeper.EneadBOSweeper"
+    # The search space in Hydra's override grammar: name -> "choice(a, b)" / "range(0, 10)".
+    params: dict[str, str] = field(default_factory=dict)
+    # Ordered: the cost (computation) first, then the quality; name -> minimize | maximize.
+    objectives: dict[str, str] = field(default_factory=dict)
+    # Tuning instances, one after another: a list of override lists ([[]] = one instance).
+    instances: list[list[str]] = field(default_factory=lambda: [[]])
+    meta: bool = True  # the meta-surrogate: instance i > 1 starts from the earlier ones
+    requirements: dict[str, list[float]] = field(default_factory=dict)  # quality thresholds
+    # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
+    anchors: Any = None
+    cost_estimate: Any = None  # dotted path of a function(params dict) -> estimated cost
+    method: str = "bo"  # bo | random | exhaustive
+    max_evals: int = 80  # per instance, anchors included
+    batch_size: int = 1  # configurations proposed (and launched) together
+    seed: int = 0
+    max_failure_rate: float = 0.25
+    # Stop an instance when the best EHVI is below this share of the current hypervolume for
+    # `convergence_patience` proposals in a row (0 = never: run to max_evals).
+    convergence_tolerance: float = 0.0
+    convergence_patience: int = 5
+
+
+ConfigStore.instance().store(
+    group="hydra/sweeper", name="enead_bo", node=EneadBOSweeperConf, provider="enead"
+)

@@ -1,0 +1,39 @@
+"""The thin Hydra Sweeper: it hands the launcher to enead.tuning.sweep.TuningSweep."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from hydra.plugins.sweeper import Sweeper
+from hydra.types import HydraContext, TaskFunction
+from omegaconf import DictConfig, OmegaConf
+
+
+class EneadBOSweeper(Sweeper):
+    def __init__(self, **settings: Any) -> None:
+        super().__init__()
+        self.settings = {
+            k: OmegaConf.to_container(v, resolve=True) if OmegaConf.is_config(v) else v
+            for k, v in settings.items()
+        }
+        self.launcher = None
+        self.config: DictConfig | None = None
+
+    def setup(
+        self, *, hydra_context: HydraContext, task_function: TaskFunction, config: DictConfig
+    ) -> None:
+        from hydra.core.plugins import Plugins
+
+        from enead.tuning.sweep import SweepSettings
+
+        self.config = config
+        self.sweep_settings = SweepSettings.of(self.settings)  # a bad config fails here
+        self.launcher = Plugins.instance().instantiate_launcher(
+            hydra_context=hydra_context, task_function=task_function, config=config
+        )
+
+    def sweep(self, arguments: list[str]) -> Any:
+        from enead.tuning.sweep import TuningSweep
+
+        assert self.config is not None and self.launcher is not None
+        return TuningSweep(self.sweep_settings, self.launcher, self.config).run(arguments)

@@ -1,0 +1,124 @@
+"""The enead_bo Hydra sweeper on a toy app: discovery, results, resume, failures, bad config."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from .conftest import REPO, run_cli
+
+APP = str(REPO / "tests" / "apps" / "toy_tune.py")
+
+
+def sweep(tmp_path, *overrides, name="sweep"):
+    folder = tmp_path / name
+    done = run_cli(APP, "-m", f"hydra.sweep.dir={folder}", *overrides, timeout=300)
+    return folder, done
+
+
+def test_hydra_discovers_the_sweeper():
+    done = run_cli("-m", "enead.train", "--info", "plugins")
+    assert done.returncode == 0, done.stderr
+    assert "EneadBOSweeper" in done.stdout
+
+
+def test_results_resume_and_unique_jobs(tmp_path):
+    folder, done = sweep(tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
+    assert [len(i["history"]) for i in results["instances"]] == [8, 8]
+    jobs = [h["job"] for i in results["instances"] for h in i["history"]]
+    assert jobs == list(range(16))
+    assert sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) == jobs
+    first = results["instances"][0]["history"]
+    assert [h["params"] for h in first[:2]] == [
+        {"model": "small", "skip": 5},
+        {"model": "large", "skip": 0},
+    ]  # the anchors first
+    dictionary = yaml.safe_load((folder / "dictionary.yaml").read_text())
+    assert [i["overrides"] for i in dictionary["instances"]] == [["level=1"], ["level=2"]]
+    assert set(dictionary["instances"][0]["dictionary"]) == {"0.6", "0.65", "0.7", "0.74"}
+    # Pareto set: no member dominated by another evaluation of its instance.
+    for instance in results["instances"]:
+        for p in instance["pareto"]:
+            for h in instance["history"]:
+                better = (
+                    h["values"]["flops"] <= p["values"]["flops"]
+                    and h["values"]["nds"] >= p["values"]["nds"]
+                )
+                strictly = (
+                    h["values"]["flops"] < p["values"]["flops"]
+                    or h["values"]["nds"] > p["values"]["nds"]
+                )
+                assert not (better and strictly)
+
+    # Cut the journal after 5 evaluations (a kill) and rerun: the same results, no job repeated.
+    journal = folder / "journal.jsonl"
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join(lines[:5]) + "\n" + lines[5][:10])  # the 6th line cut mid-way
+    again, done = sweep(tmp_path)
+    assert done.returncode == 0, done.stderr[-3000:]
+    resumed = yaml.safe_load((again / "optimization_results.yaml").read_text())
+    assert resumed["instances"][0]["dictionary"] == results["instances"][0]["dictionary"]
+    assert [h["params"] for i in resumed["instances"] for h in i["history"]] == [
+        h["params"] for i in results["instances"] for h in i["history"]
+    ]
+    entries = [
+        json.loads(line)
+        for line in journal.read_text().splitlines()
+        if line.startswith("{") and line.endswith("}")
+    ]
+    assert len(entries) == 16 and len({e["job"] for e in entries}) == 16
+    # A finished sweep rerun launches nothing.
+    _, done = sweep(tmp_path)
+    assert done.returncode == 0 and "Launching" not in done.stdout + done.stderr
+
+
+def test_failed_and_nan_evaluations_are_recorded_and_the_sweep_goes_on(tmp_path):
+    folder, done = sweep(
+        tmp_path,
+        "fail_skip=2",
+        "nan_skip=1",
+        "hydra.sweeper.max_evals=18",
+        "hydra.sweeper.instances=[['level=1']]",
+        "hydra.sweeper.max_failure_rate=0.5",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
+        "history"
+    ]
+    failed = [h for h in history if h["status"] == "failed"]
+    assert len(history) == 18 and len(failed) == 6  # skip 1 and skip 2 of each model
+    assert any("objective 'nds' = nan is not finite" in h["error"] for h in failed)
+    assert any("crashes this toy" in h["error"] for h in failed)
+
+
+def test_too_many_failures_stop_with_a_message(tmp_path):
+    _, done = sweep(
+        tmp_path,
+        "fail_skip=2",
+        "nan_skip=1",
+        "hydra.sweeper.max_evals=18",
+        "hydra.sweeper.instances=[['level=1']]",
+        "hydra.sweeper.max_failure_rate=0.1",
+    )
+    assert done.returncode != 0
+    assert "more than max_failure_rate = 0.1" in done.stderr
+
+
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ("hydra.sweeper.method=annealing", "method = 'annealing'; allowed"),
+        ("hydra.sweeper.params.skip='interval(0,5)'", "continuous intervals are not supported"),
+        ("+hydra.sweeper.requirements.map=[0.5]", "requirements.map: not an objective"),
+        ("hydra.sweeper.anchors=[['model=tiny'],['model=large','skip=0']]", "outside the space"),
+    ],
+)
+def test_bad_config_is_a_clear_error_at_setup(tmp_path, override, message):
+    folder, done = sweep(tmp_path, override)
+    assert done.returncode != 0
+    assert message in done.stderr
+    assert not (folder / "journal.jsonl").exists()
