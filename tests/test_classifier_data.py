@@ -191,3 +191,41 @@ def test_missing_corrupt_or_wrongly_sized_images_fail_with_their_name(tmp_path):
         data = ScenarioImageDataModule(manifest, batch_size=2, val_share=0.0, seed=0)
         with pytest.raises(ImageDataError, match=message):
             data.setup()
+
+
+@pytest.mark.sumo
+def test_dataset_build_labels_by_nds_and_regenerates_exactly_a_changed_scenario(tmp_path):
+    from enead.classifier.dataset import ImageSetSettings, build_image_dataset
+    from enead.config import compose_groups
+    from enead.world.scenario import ScenarioSetSettings
+
+    _, groups = compose_groups("world", "energy", "perception")
+    settings = ImageSetSettings(
+        scenarios=ScenarioSetSettings(count=8, duration_s=3.0),
+        images_per_scenario=2,
+        tile_hw=[16, 24],
+        levels=4,
+        workers=0,
+    )
+    args = (groups["world"], groups["energy"], groups["perception"], settings, 0, tmp_path)
+    manifest, stats = build_image_dataset(*args)
+    assert stats["left_out_no_vehicle"] == 8 - stats["scenarios"]
+    assert stats["rendered"] == stats["scenarios"] >= 6 and stats["reused"] == 0
+    by_nds = sorted(manifest.scenarios, key=lambda s: -s["vehicle_nds"])
+    n = len(by_nds)
+    sizes = [len(group) for group in np.array_split(np.arange(n), 4)]
+    assert [s["level"] for s in by_nds] == [
+        lv for lv, size in enumerate(sizes, 1) for _ in range(size)
+    ]
+    assert manifest.image_hw == (32, 72)
+    assert all(
+        read_image(i.path, manifest.image_hw).shape == (32, 72, 3) for i in manifest.items("train")
+    )
+    # Reuse, then one changed file: exactly its scenario is rendered again, identically.
+    assert build_image_dataset(*args)[1]["reused"] == n
+    victim = manifest.path.parent / manifest.scenarios[3]["images"][1]["file"]
+    original = victim.read_bytes()
+    victim.write_bytes(original[: len(original) // 2])
+    again, stats = build_image_dataset(*args)
+    assert stats["rendered"] == 1 and victim.read_bytes() == original
+    assert again.scenarios == manifest.scenarios

@@ -16,8 +16,8 @@ classifier:
     scenarios:            # the scenario dataset (same as +experiment=scenarios: shared cache)
       count: 160
       duration_s: 20.0
-    images_per_scenario: 16
-    tile_hw: [48, 64]     # six 48 x 64 camera tiles -> a 96 x 192 stitched image
+    images_per_scenario: 32
+    tile_hw: [24, 32]     # six 24 x 32 camera tiles -> a 48 x 96 stitched image
     levels: 4             # paper: k = 4
     labeller: sparsebev   # paper: SparseBEV is the unified detector
     workers: 2
@@ -29,11 +29,11 @@ classifier:
     passes: 10               # paper: T = 10
     threshold: 0.02          # paper: G = 0.02
   optim:
-    lr: 0.001
+    lr: 0.0003            # paper: Adam at 0.01; from scratch Swin-T collapses at 1e-3 already
     weight_decay: 0.05
     warmup_epochs: 1.0
     label_smoothing: 0.0
-  epochs: 8
+  epochs: 16
   batch_size: 64
   val_share: 0.1
   precision: bf16-mixed

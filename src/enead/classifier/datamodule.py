@@ -56,6 +56,7 @@ class ScenarioImageDataModule(pl.LightningDataModule):
         self.manifest, self.batch_size, self.val_share = manifest, batch_size, val_share
         self.seed, self.workers = seed, workers
         self.train_set = self.val_set = self.test_set = None
+        self.test_scenarios: list[str] = []  # scenario key of each test image, in order
 
     def setup(self, stage: str | None = None) -> None:
         if self.train_set is not None:
@@ -72,6 +73,7 @@ class ScenarioImageDataModule(pl.LightningDataModule):
         self.train_set = _tensors(train, manifest.image_hw)
         self.val_set = _tensors(val, manifest.image_hw) if val else None
         self.test_set = _tensors(test, manifest.image_hw)
+        self.test_scenarios = [item.scenario for item in test]
         log.info("images: %d train, %d val, %d test", len(train), len(val), len(test))
 
     def _loader(self, data: TensorDataset, shuffle: bool) -> DataLoader:

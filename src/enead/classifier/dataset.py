@@ -53,9 +53,9 @@ class ImageDataError(ValueError):
 @dataclass
 class ImageSetSettings:
     scenarios: ScenarioSetSettings = spec(ScenarioSetSettings(), help="the scenario dataset")
-    images_per_scenario: int = spec(16, help="frames rendered per scenario", min=1, max=10000)
+    images_per_scenario: int = spec(32, help="frames rendered per scenario", min=1, max=10000)
     tile_hw: list[int] = spec(
-        [48, 64], help="height and width of each of the six camera tiles", unit="px"
+        [24, 32], help="height and width of each of the six camera tiles", unit="px"
     )
     levels: int = spec(4, help="difficulty levels k (equal groups by NDS)", min=2, max=64)
     labeller: str = spec("sparsebev", help="the unified detector whose NDS sorts the scenarios")
@@ -160,7 +160,8 @@ def scenario_nds(
     step_s: float,
 ) -> list[dict[str, float]]:
     """The labeller's vehicle NDS of each scenario (all its 20 Hz frames), with the clip's
-    duration and distance driven."""
+    duration and distance driven. NDS is None for a clip with no vehicle within range: it
+    has nothing to detect, so no difficulty to measure."""
     from enead.perception.configuration import DetectionCache
     from enead.perception.emulator import ground_truth
     from enead.perception.nds import vehicle_metrics
@@ -172,9 +173,12 @@ def scenario_nds(
         branch = zoo.model(model.branches[record.spec.condition]) if model.branches else model
         clip = record.load()
         detections = cache.get(branch, record, clip)
+        gt = ground_truth(clip)
         scores.append(
             {
-                "vehicle_nds": vehicle_metrics(ground_truth(clip), detections, clip.frames).nds,
+                "vehicle_nds": (
+                    vehicle_metrics(gt, detections, clip.frames).nds if len(gt.in_range()) else None
+                ),
                 "duration_s": clip.frames * step_s,
                 "distance_km": float(np.sum(clip.ego_speed_mps) * step_s) / 1000.0,
             }
@@ -281,6 +285,15 @@ def build_image_dataset(
             log.warning("%s; rebuilding it", error)
 
     scores = scenario_nds(records, zoo, settings.labeller, cache_dir, seed, world.step_s)
+    empty = [r.spec.index for r, s in zip(records, scores, strict=True) if s["vehicle_nds"] is None]
+    if empty:
+        log.warning(
+            "scenarios %s have no vehicle within range: left out (nothing to detect)", empty
+        )
+        kept = [
+            (r, s) for r, s in zip(records, scores, strict=True) if s["vehicle_nds"] is not None
+        ]
+        records, scores = [r for r, _ in kept], [s for _, s in kept]
     levels = assign_levels([s["vehicle_nds"] for s in scores], settings.levels)
     tile_hw = (int(settings.tile_hw[0]), int(settings.tile_hw[1]))
     scenarios, todo = {}, []
@@ -349,6 +362,7 @@ def build_image_dataset(
     )
     stats = {
         "scenarios": len(records),
+        "left_out_no_vehicle": len(empty),
         "rendered": len(todo),
         "reused": len(records) - len(todo),
         "images": sum(len(s["images"]) for s in ordered),

@@ -43,7 +43,7 @@ class Settings:
     head: HeadSettings = spec(HeadSettings(), help="the MLP head")
     mc: McSettings = spec(McSettings(), help="MC-dropout inference")
     optim: OptimSettings = spec(OptimSettings(), help="optimiser")
-    epochs: int = spec(8, help="training epochs", min=1)
+    epochs: int = spec(16, help="training epochs", min=1)
     batch_size: int = spec(64, help="batch size", min=1)
     val_share: float = spec(
         0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0
@@ -109,6 +109,16 @@ def confusion(truth: torch.Tensor, predicted: torch.Tensor, levels: int) -> list
     matrix = torch.zeros(levels, levels, dtype=torch.long)
     matrix.index_put_((truth, predicted), torch.ones_like(truth), accumulate=True)
     return matrix.tolist()
+
+
+def scenario_accuracy(decision, truth: torch.Tensor, scenarios: list[str]) -> float:
+    """Accuracy per scenario: the argmax of the mean probability over its images."""
+    right = []
+    for key in dict.fromkeys(scenarios):
+        rows = torch.tensor([i for i, s in enumerate(scenarios) if s == key])
+        level = decision.mean_probability[rows].mean(dim=0).argmax()
+        right.append(bool(level == truth[rows[0]]))
+    return sum(right) / len(right)
 
 
 def condition_oracle_accuracy(manifest: ImageManifest) -> float | None:
@@ -255,6 +265,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
 
     if settings.threads:
         torch.set_num_threads(settings.threads)
+    log.info("torch CPU threads: %d", torch.get_num_threads())
     stats: dict[str, Any] = {}
     if settings.manifest:
         manifest = ImageManifest.load(settings.manifest)
@@ -320,6 +331,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "test": {
             "accuracy": float((decision.level == truth).float().mean()),
             "accuracy_argmax": float((decision.raw_level == truth).float().mean()),
+            "scenario_accuracy": scenario_accuracy(decision, truth, data.test_scenarios),
             "confusion_matrix": matrix,
             "uncertainty": uncertainty_analysis(decision, truth),
         },

@@ -82,7 +82,7 @@ def make_head(features: int, hidden: list[int], dropout: float, levels: int) -> 
 
 @dataclass
 class OptimSettings:
-    lr: float = spec(1e-3, help="Adam learning rate", exclusive_min=0.0)
+    lr: float = spec(3e-4, help="AdamW learning rate", exclusive_min=0.0)
     weight_decay: float = spec(0.05, help="decoupled weight decay (AdamW; 0 = Adam)", min=0.0)
     warmup_epochs: float = spec(1.0, help="linear warm-up before the cosine decay", min=0.0)
     label_smoothing: float = spec(0.0, help="cross-entropy label smoothing", min=0.0, max=0.5)

@@ -87,13 +87,9 @@ class SweepSettings:
                     f"hydra.sweeper.requirements.{name}: not an objective ({list(objectives)})"
                 )
         instances = [list(i) for i in (settings.get("instances") or [[]])]
-        for key, low, high in (
-            ("max_evals", 2, None),
-            ("batch_size", 1, None),
-            ("convergence_patience", 1, None),
-        ):
+        for key, low in (("max_evals", 2), ("batch_size", 1), ("convergence_patience", 1)):
             value = settings.get(key, low)
-            if not isinstance(value, int) or value < low:
+            if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise TuningError(f"hydra.sweeper.{key} = {value!r}: an integer >= {low}")
         rate = float(settings.get("max_failure_rate", 0.25))
         if not 0.0 <= rate <= 1.0:
