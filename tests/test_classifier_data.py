@@ -12,11 +12,11 @@ from enead.classifier.corruption import corrupt
 from enead.classifier.dataset import (
     ImageDataError,
     ImageManifest,
-    assign_levels,
     frames_of,
     read_image,
 )
 from enead.classifier.render import CAMERA_HEIGHT_M, CLASS_COLOURS, RoadGeometry, SurroundRenderer
+from enead.perception.difficulty import assign_levels
 from enead.world.clip import Clip
 
 TILE = (96, 128)

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from enead.config.schemas import VehicleEnergyParams, spec
+from enead.perception.difficulty import assign_levels, scenario_nds
 from enead.perception.zoo import PerceptionConfig
 from enead.utils.run import stream_seed, write_json_atomic
 from enead.world.config import WorldConfig
@@ -149,54 +150,6 @@ def frames_of(frames: int, count: int) -> list[int]:
     """``count`` frames spread evenly over a clip (the middle of equal parts)."""
     count = min(count, frames)
     return sorted({int((i + 0.5) * frames / count) for i in range(count)})
-
-
-def scenario_nds(
-    records: list[ScenarioRecord],
-    zoo: PerceptionConfig,
-    labeller: str,
-    cache_dir: Path,
-    seed: int,
-    step_s: float,
-) -> list[dict[str, float]]:
-    """The labeller's vehicle NDS of each scenario (all its 20 Hz frames), with the clip's
-    duration and distance driven. NDS is None for a clip with no vehicle within range: it
-    has nothing to detect, so no difficulty to measure."""
-    from enead.perception.configuration import DetectionCache
-    from enead.perception.emulator import ground_truth
-    from enead.perception.nds import vehicle_metrics
-
-    model = zoo.model(labeller)
-    cache = DetectionCache(cache_dir, seed)
-    scores = []
-    for record in records:
-        branch = zoo.model(model.branches[record.spec.condition]) if model.branches else model
-        clip = record.load()
-        detections = cache.get(branch, record, clip)
-        gt = ground_truth(clip)
-        scores.append(
-            {
-                "vehicle_nds": (
-                    vehicle_metrics(gt, detections, clip.frames).nds if len(gt.in_range()) else None
-                ),
-                "duration_s": clip.frames * step_s,
-                "distance_km": float(np.sum(clip.ego_speed_mps) * step_s) / 1000.0,
-            }
-        )
-    return scores
-
-
-def assign_levels(nds: list[float], levels: int) -> list[int]:
-    """Level per scenario: sorted by NDS (best first, ties by position), cut into ``levels``
-    equal groups (sizes differ by at most one); 1 = easiest."""
-    if len(nds) < levels:
-        raise ValueError(f"{len(nds)} scenarios cannot fill {levels} difficulty levels")
-    order = sorted(range(len(nds)), key=lambda i: (-nds[i], i))
-    result = [0] * len(nds)
-    for level, group in enumerate(np.array_split(np.array(order), levels), start=1):
-        for index in group:
-            result[int(index)] = level
-    return result
 
 
 def _render_scenario(
