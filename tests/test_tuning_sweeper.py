@@ -122,3 +122,35 @@ def test_bad_config_is_a_clear_error_at_setup(tmp_path, override, message):
     assert done.returncode != 0
     assert message in done.stderr
     assert not (folder / "journal.jsonl").exists()
+
+
+def test_cost_estimate_finds_the_anchors(tmp_path):
+    folder, done = sweep(
+        tmp_path,
+        "hydra.sweeper.anchors=null",
+        "hydra.sweeper.cost_estimate=toy_tune.cost_estimate",
+        "hydra.sweeper.max_evals=2",
+        "hydra.sweeper.instances=[['level=1']]",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
+        "history"
+    ]
+    assert [h["params"] for h in history] == [
+        {"model": "small", "skip": 5},
+        {"model": "large", "skip": 0},
+    ]
+
+
+def test_tune_experiment_searches_the_paper_knob_space():
+    """conf/experiment/tune.yaml's sweeper params list exactly conf/knobs/paper.yaml's values."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    tune = yaml.safe_load((REPO / "conf" / "experiment" / "tune.yaml").read_text())
+    knobs = yaml.safe_load((REPO / "conf" / "knobs" / "paper.yaml").read_text())["knobs"]
+    parser = OverridesParser.create()
+    params = tune["hydra"]["sweeper"]["params"]
+    assert {key.removeprefix("tune.") for key in params} == set(knobs)
+    for key, text in params.items():
+        values = list(parser.parse_override(f"{key}={text}").sweep_iterator())
+        assert values == knobs[key.removeprefix("tune.")], key

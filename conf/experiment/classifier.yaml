@@ -16,7 +16,7 @@ classifier:
     scenarios:            # the scenario dataset (same as +experiment=scenarios: shared cache)
       count: 160
       duration_s: 20.0
-    images_per_scenario: 32
+    images_per_scenario: 16
     tile_hw: [24, 32]     # six 24 x 32 camera tiles -> a 48 x 96 stitched image
     levels: 4             # paper: k = 4
     labeller: sparsebev   # paper: SparseBEV is the unified detector
@@ -33,7 +33,7 @@ classifier:
     weight_decay: 0.05
     warmup_epochs: 1.0
     label_smoothing: 0.0
-  epochs: 16
+  epochs: 8
   batch_size: 64
   val_share: 0.1
   precision: bf16-mixed

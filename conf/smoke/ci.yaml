@@ -30,3 +30,6 @@ ci_sizes:
     epochs: 1
     batch_size: 16
     latency_runs: 3
+  tune:                 # 8 clips of 4 s, 2 levels (the sweeper's own CI sizes: hydra.sweeper.ci)
+    dataset: {count: 8, duration_s: 4.0}
+    levels: 2

@@ -26,6 +26,7 @@ class Stage:
     name: str
     experiment: str
     what: str
+    sweep: bool = False  # a Hydra multirun (its sweeper writes metrics.json into the folder)
 
 
 # In data-flow order: world -> perception -> (classifier, tuning) -> decision -> pipeline.
@@ -35,7 +36,7 @@ STAGES = (
     Stage("calibrate", "calibrate", "detector emulators against published figures"),
     Stage("predictor", "predictor", "trajectory predictor for the 'prediction' knob"),
     Stage("classifier", "classifier", "scenario-difficulty classifier (Swin-T, MC dropout)"),
-    Stage("tuning", "tune", "knob tuning: multi-objective BO with meta-surrogate"),
+    Stage("tuning", "tune", "knob tuning: multi-objective BO with meta-surrogate", sweep=True),
     Stage("decision", "decision", "robust decision: regularised P-DQN and baselines"),
     Stage("end_to_end", "end_to_end", "EneAD against the paper's baselines"),
 )
@@ -62,7 +63,17 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
         if json.loads(record.read_text()) == key:
             return "cached", 0.0
     start = time.perf_counter()
-    command = [sys.executable, "-m", "enead.train", *overrides, f"hydra.run.dir={folder}"]
+    if stage.sweep:
+        command = [
+            sys.executable,
+            "-m",
+            "enead.train",
+            "-m",
+            *overrides,
+            f"hydra.sweep.dir={folder}",
+        ]
+    else:
+        command = [sys.executable, "-m", "enead.train", *overrides, f"hydra.run.dir={folder}"]
     done = subprocess.run(command)
     if done.returncode != 0:
         raise SystemExit(f"stage {stage.name} failed (exit {done.returncode}); see {folder}")

@@ -19,7 +19,7 @@ def objectives(model: str, skip: int, level: int) -> dict[str, float]:
     }
 
 
-def cost_estimate(params: dict) -> float:
+def cost_estimate(params: dict, config) -> float:
     return COST[params["model"]] / (params["skip"] + 1)
 
 

@@ -54,7 +54,7 @@ class ImageDataError(ValueError):
 @dataclass
 class ImageSetSettings:
     scenarios: ScenarioSetSettings = spec(ScenarioSetSettings(), help="the scenario dataset")
-    images_per_scenario: int = spec(32, help="frames rendered per scenario", min=1, max=10000)
+    images_per_scenario: int = spec(16, help="frames rendered per scenario", min=1, max=10000)
     tile_hw: list[int] = spec(
         [24, 32], help="height and width of each of the six camera tiles", unit="px"
     )

@@ -43,7 +43,7 @@ class Settings:
     head: HeadSettings = spec(HeadSettings(), help="the MLP head")
     mc: McSettings = spec(McSettings(), help="MC-dropout inference")
     optim: OptimSettings = spec(OptimSettings(), help="optimiser")
-    epochs: int = spec(16, help="training epochs", min=1)
+    epochs: int = spec(8, help="training epochs", min=1)
     batch_size: int = spec(64, help="batch size", min=1)
     val_share: float = spec(
         0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0

@@ -62,3 +62,45 @@ def assign_levels(nds: list[float], levels: int) -> list[int]:
         for index in group:
             result[int(index)] = level
     return result
+
+
+def scenario_levels(
+    records: list[ScenarioRecord],
+    zoo: PerceptionConfig,
+    labeller: str,
+    levels: int,
+    cache_dir: str | Path,
+    seed: int,
+    step_s: float,
+) -> list[int | None]:
+    """Level per scenario (None: no vehicle in range), cached as JSON under
+    ``<cache_dir>/difficulty/``: every tuning job of a sweep reads the same levels."""
+    import hashlib
+    import json
+
+    from enead.perception.configuration import _emulator_hash
+    from enead.utils.run import write_json_atomic
+
+    model = zoo.model(labeller)
+    payload = {
+        "scenarios": [r.sha256 for r in records],
+        "labeller": [model.name, _emulator_hash(model)]
+        + [_emulator_hash(zoo.model(b)) for b in sorted(set(model.branches.values()))],
+        "levels": levels,
+        "seed": seed,
+    }
+    key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
+    path = Path(cache_dir) / "difficulty" / f"{key}.json"
+    if path.is_file():
+        try:
+            return json.loads(path.read_text())["levels"]
+        except (json.JSONDecodeError, KeyError, OSError):
+            pass  # rebuilt below
+    scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
+    kept = [i for i, s in enumerate(scores) if s["vehicle_nds"] is not None]
+    assigned = assign_levels([scores[i]["vehicle_nds"] for i in kept], levels)
+    result: list[int | None] = [None] * len(records)
+    for i, level in zip(kept, assigned, strict=True):
+        result[i] = level
+    write_json_atomic(path, {**payload, "levels": result})
+    return result

@@ -69,7 +69,7 @@ class SweepSettings:
     raw: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
-    def of(cls, settings: dict[str, Any]) -> SweepSettings:
+    def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
         space = parse_params(settings.get("params") or {})
         objectives = dict(settings.get("objectives") or {})
         if len(objectives) != 2:
@@ -100,7 +100,7 @@ class SweepSettings:
             instances=instances,
             meta=bool(settings.get("meta", True)),
             requirements=requirements,
-            anchors=cls._anchors(space, settings),
+            anchors=cls._anchors(space, settings, app_config),
             method=method,
             max_evals=int(settings.get("max_evals", 80)),
             batch_size=int(settings.get("batch_size", 1)),
@@ -112,7 +112,9 @@ class SweepSettings:
         )
 
     @staticmethod
-    def _anchors(space: DiscreteSpace, settings: dict[str, Any]) -> tuple[int, int]:
+    def _anchors(
+        space: DiscreteSpace, settings: dict[str, Any], app_config: Any
+    ) -> tuple[int, int]:
         anchors, estimate = settings.get("anchors"), settings.get("cost_estimate")
         if anchors is not None:
             if len(anchors) != 2:
@@ -146,7 +148,7 @@ class SweepSettings:
             function = getattr(importlib.import_module(module), name)
         except (ImportError, AttributeError, ValueError) as error:
             raise TuningError(f"hydra.sweeper.cost_estimate = {estimate!r}: {error}") from None
-        costs = np.array([float(function(c)) for c in space.configurations()])
+        costs = np.array([float(function(c, app_config)) for c in space.configurations()])
         return int(np.argmin(costs)), int(np.argmax(costs))
 
 
@@ -342,3 +344,20 @@ class TuningSweep:
             OmegaConf.save(OmegaConf.create(data), tmp)
             os.replace(tmp, self.sweep_dir / name)
         write_json_atomic(self.sweep_dir / "optimization_results.json", payload)
+        # A summary in the shape of a run's metrics.json (EneAD's reproduce reads it).
+        summary = {
+            "experiment": self.config.get("task_name", "sweep"),
+            "seed": self.settings.seed,
+            "smoke": bool(self.config.get("smoke", False)),
+            "method": self.settings.method,
+            "instances": [
+                {
+                    "overrides": r["overrides"],
+                    "evaluations": sum(h["status"] == "ok" for h in r["history"]),
+                    "failed": sum(h["status"] != "ok" for h in r["history"]),
+                    "dictionary": r["dictionary"],
+                }
+                for r in payload["instances"]
+            ],
+        }
+        write_json_atomic(self.sweep_dir / "metrics.json", summary)

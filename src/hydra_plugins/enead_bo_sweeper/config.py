@@ -23,7 +23,7 @@ class EneadBOSweeperConf:
     requirements: dict[str, list[float]] = field(default_factory=dict)  # quality thresholds
     # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
     anchors: Any = None
-    cost_estimate: Any = None  # dotted path of a function(params dict) -> estimated cost
+    cost_estimate: Any = None  # dotted path of function(params, app config) -> estimated cost
     method: str = "bo"  # bo | random | exhaustive
     max_evals: int = 80  # per instance, anchors included
     batch_size: int = 1  # configurations proposed (and launched) together
@@ -33,6 +33,9 @@ class EneadBOSweeperConf:
     # `convergence_patience` proposals in a row (0 = never: run to max_evals).
     convergence_tolerance: float = 0.0
     convergence_patience: int = 5
+    # Settings that replace the ones above when the app's config has `smoke: true` (EneAD's
+    # +smoke=ci): a CI-sized sweep of the same experiment.
+    ci: Any = None
 
 
 ConfigStore.instance().store(

@@ -27,7 +27,11 @@ class EneadBOSweeper(Sweeper):
         from enead.tuning.sweep import SweepSettings
 
         self.config = config
-        self.sweep_settings = SweepSettings.of(self.settings)  # a bad config fails here
+        settings = dict(self.settings)
+        ci = settings.pop("ci", None)
+        if ci and config.get("smoke"):
+            settings.update(ci)
+        self.sweep_settings = SweepSettings.of(settings, config)  # a bad config fails here
         self.launcher = Plugins.instance().instantiate_launcher(
             hydra_context=hydra_context, task_function=task_function, config=config
         )

@@ -1,0 +1,96 @@
+"""Experiment ``tune``: one configuration evaluated on one difficulty level's scenarios.
+
+``python -m enead.train -m +experiment=tune`` runs the enead_bo sweeper over the paper's knob
+space (model x frames skipped x interpolation), one tuning instance per level, and writes the
+configuration dictionary (levels x accuracy requirements A1..A8) into the sweep dir. A single
+run (without ``-m``) evaluates the configuration given by ``tune.model``, ``tune.skip`` and
+``tune.interpolation`` on level ``tune.level``. Levels are the unified detector's NDS levels
+(enead.perception.difficulty); tuning uses the training scenarios. Every figure is emulated.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+from enead.config.schemas import spec
+from enead.utils.run import RunContext
+from enead.world.scenario import ScenarioSetSettings
+
+log = logging.getLogger(__name__)
+
+CONFIG_KEY = "tune"
+
+
+@dataclass
+class Settings:
+    dataset: ScenarioSetSettings = spec(ScenarioSetSettings(), help="the scenario dataset")
+    levels: int = spec(4, help="difficulty levels k", min=2, max=64)
+    labeller: str = spec("sparsebev", help="the unified detector whose NDS sets the levels")
+    split: str = spec("train", help="scenarios tuned on", choices=["train", "test"])
+    level: int = spec(1, help="the difficulty level evaluated (1 = easiest)", min=1)
+    model: str = spec("bevfusion_e", help="knob: perception model (a zoo name)")
+    skip: int = spec(0, help="knob: frames skipped before the next run", min=0)
+    interpolation: str = spec("linear", help="knob: how skipped frames are filled")
+    workers: int = spec(2, help="processes generating missing clips", min=0)
+
+
+def estimated_flops_per_s(params: dict[str, Any], config: Any) -> float:
+    """The knob space's cost before running anything: the model's FLOPs per run at the sensor
+    rate, divided by the frames skipped (the sweeper's ``cost_estimate``)."""
+    from enead.config import validate_node
+    from enead.config.schemas import shared_schema
+
+    zoo = validate_node(config.perception, shared_schema("perception"), "perception")
+    model = zoo.model(str(params["tune.model"]))
+    rate_hz = 1.0 / float(config.world.step_s)
+    return model.cost.gflops_per_run * 1e9 * rate_hz / (int(params["tune.skip"]) + 1)
+
+
+def run(context: RunContext, settings: Settings) -> dict[str, Any]:
+    from enead.perception.configuration import Configuration, ConfigurationEvaluator
+    from enead.perception.difficulty import scenario_levels
+    from enead.world.dataset import build_dataset
+
+    if settings.level > settings.levels:
+        raise ValueError(f"tune.level = {settings.level}: levels are 1..{settings.levels}")
+    world, zoo = context.shared["world"], context.shared["perception"]
+    cache_dir = context.cfg.paths.cache_dir
+    dataset, _ = build_dataset(
+        world,
+        settings.dataset,
+        context.seed,
+        context.shared["energy"],
+        cache_dir,
+        workers=settings.workers,
+    )
+    records = list(dataset)
+    levels = scenario_levels(
+        records, zoo, settings.labeller, settings.levels, cache_dir, context.seed, world.step_s
+    )
+    chosen = [
+        r
+        for r, level in zip(records, levels, strict=True)
+        if level == settings.level and r.spec.split == settings.split
+    ]
+    if not chosen:
+        raise ValueError(f"level {settings.level} has no {settings.split} scenarios")
+    knobs = context.shared["knobs"].knobs
+    configuration = Configuration.from_knobs(
+        {"model": settings.model, "skip": settings.skip, "interpolation": settings.interpolation},
+        zoo,
+        knobs.get("skip"),
+    )
+    evaluator = ConfigurationEvaluator(
+        zoo, context.shared["device"], chosen, cache_dir, context.seed, world.step_s
+    )
+    result = evaluator.evaluate(configuration)
+    log.info(
+        "level %d, %s: vehicle NDS %.3f, %.1f GFLOPs/s (emulated)",
+        settings.level,
+        configuration,
+        result.vehicle_nds,
+        result.flops_per_s / 1e9,
+    )
+    return {"emulated": True, "level": settings.level, "scenarios": len(chosen), **result.summary()}
