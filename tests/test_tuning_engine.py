@@ -134,3 +134,29 @@ def test_meta_prior_is_the_mean_of_previous_estimates_and_predicts_before_data()
     # With only the anchors seen, the prediction is the prior corrected near the anchors.
     far = [i for i in range(18) if configurations[i]["model"] == "medium"]
     np.testing.assert_allclose(mean[far], estimate[far], atol=0.35)
+
+
+@pytest.mark.parametrize("method", ["heuristic", "rl"])
+def test_baselines_never_repeat_and_cover_the_space(method):
+    from enead.tuning.baselines import PROPOSERS
+
+    tuner, configurations = instance(seed=2)
+    for index in tuner.ask(2):  # the anchors
+        tuner.tell(index, evaluate(configurations[index]))
+    while (pick := PROPOSERS[method](tuner)) is not None:
+        assert pick not in tuner.done
+        tuner.tell(pick, evaluate(configurations[pick]))
+    assert len(tuner.evaluated) == 18
+
+
+def test_heuristic_walks_to_neighbours_of_the_front():
+    from enead.tuning.baselines import _neighbours, heuristic
+
+    tuner, configurations = instance()
+    for index in tuner.ask(2):
+        tuner.tell(index, evaluate(configurations[index]))
+    low = tuner.anchors[0]  # small, skip 5: its neighbours are small/4 and medium/5
+    assert sorted(_neighbours(tuner, low)) == sorted(
+        [SPACE.index({"model": "small", "skip": 4}), SPACE.index({"model": "medium", "skip": 5})]
+    )
+    assert heuristic(tuner) in _neighbours(tuner, low)

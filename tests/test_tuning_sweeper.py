@@ -154,3 +154,20 @@ def test_tune_experiment_searches_the_paper_knob_space():
     for key, text in params.items():
         values = list(parser.parse_override(f"{key}={text}").sweep_iterator())
         assert values == knobs[key.removeprefix("tune.")], key
+
+
+@pytest.mark.parametrize("method", ["heuristic", "rl", "random", "exhaustive"])
+def test_every_method_runs_through_the_sweeper(tmp_path, method):
+    folder, done = sweep(
+        tmp_path,
+        f"hydra.sweeper.method={method}",
+        "hydra.sweeper.max_evals=5",
+        "hydra.sweeper.instances=[['level=1']]",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
+        "history"
+    ]
+    params = [tuple(h["params"].values()) for h in history]
+    assert len(params) == len(set(params)) == 5
+    assert params[:2] == [("small", 5), ("large", 0)]  # every method starts from the anchors

@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
+from enead.tuning.baselines import PROPOSERS
 from enead.tuning.engine import Instance, TuningError, meta_prior
 from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
 
-METHODS = ("bo", "random", "exhaustive")
+METHODS = ("bo", "heuristic", "rl", "random", "exhaustive")
 
 
 def parse_params(params: dict[str, str]) -> DiscreteSpace:
@@ -196,6 +197,19 @@ class TuningSweep:
         s = self.settings
         if s.method == "bo":
             return tuner.ask(s.batch_size)
+        if s.method in PROPOSERS:
+            anchors = [a for a in tuner.anchors if a not in tuner.done]
+            if anchors:  # the baselines start from the anchors too (normalisation needs them)
+                return anchors[: s.batch_size]
+            picks: list[int] = []
+            for _ in range(s.batch_size):  # a batch: each pick believed evaluated (not told)
+                pick = PROPOSERS[s.method](tuner)
+                if pick is None:
+                    break
+                picks.append(pick)
+                tuner.failed.add(pick)  # reserved while the batch is proposed
+            tuner.failed.difference_update(picks)
+            return picks
         return [i for i in order if i not in tuner.done][: s.batch_size]
 
     def run(self, arguments: list[str]) -> dict[str, Any]:

@@ -24,7 +24,7 @@ class EneadBOSweeperConf:
     # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
     anchors: Any = None
     cost_estimate: Any = None  # dotted path of function(params, app config) -> estimated cost
-    method: str = "bo"  # bo | random | exhaustive
+    method: str = "bo"  # bo | heuristic | rl | random | exhaustive
     max_evals: int = 80  # per instance, anchors included
     batch_size: int = 1  # configurations proposed (and launched) together
     seed: int = 0
