@@ -1,0 +1,44 @@
+"""The in-process tuning study at CI size: table, curves, transfer, summary."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+from enead.tuning.study import main, normalised_cc, replay
+from enead.tuning.surrogate import DiscreteSpace
+
+
+def test_study_writes_curves_and_summary(tmp_path):
+    assert main(["--smoke", "--seeds", "1", "--out", str(tmp_path)]) == 0
+    for name in (
+        "tuning_curves.csv",
+        "tuning_curves.png",
+        "transfer.csv",
+        "transfer.png",
+        "summary.md",
+    ):
+        assert (tmp_path / name).stat().st_size > 0, name
+    rows = list(csv.DictReader(open(tmp_path / "tuning_curves.csv")))
+    assert rows[0]["iteration"] == "2"
+    # after the two anchors every requirement is answered by the highest-computation anchor
+    # or the lowest, so the curve starts at most at 1 and never rises
+    for method in ("heuristic", "rl", "bo", "random"):
+        means = [float(r[f"{method}_mean"]) for r in rows]
+        assert means[0] <= 1.0 and all(
+            b <= a + 1e-12 for a, b in zip(means, means[1:], strict=False)
+        )
+    assert (
+        "median evaluations to the exhaustive dictionary" in (tmp_path / "summary.md").read_text()
+    )
+
+
+def test_exhaustive_replay_gives_the_cheapest_configuration_meeting_each_threshold():
+    space = DiscreteSpace.of({"model": ["a", "b", "c"], "skip": [0, 1]})
+    values = np.array([[1.0, 0.5], [0.5, 0.45], [3.0, 0.7], [1.5, 0.65], [9.0, 0.8], [4.5, 0.78]])
+    tuner = replay("random", space, values, seed=0, budget=6)
+    assert tuner.dictionary([0.6, 0.75, 0.9]) == {0.6: 3, 0.75: 5, 0.9: 4}
+    # normalised by the anchors' costs 0.5 and 9.0
+    want = np.mean([(1.5 - 0.5) / 8.5, (4.5 - 0.5) / 8.5, (9.0 - 0.5) / 8.5])
+    assert normalised_cc(tuner, values, [0.6, 0.75, 0.9], 6) == want
