@@ -171,3 +171,22 @@ def test_every_method_runs_through_the_sweeper(tmp_path, method):
     params = [tuple(h["params"].values()) for h in history]
     assert len(params) == len(set(params)) == 5
     assert params[:2] == [("small", 5), ("large", 0)]  # every method starts from the anchors
+
+
+def test_batches_run_in_parallel_with_joblib(tmp_path):
+    folder, done = sweep(
+        tmp_path,
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=2",
+        "hydra.sweeper.batch_size=2",
+        "hydra.sweeper.max_evals=6",
+        "hydra.sweeper.instances=[['level=1']]",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (done.stdout + done.stderr).count("is launching 2 jobs") == 3  # anchors, then 2 x 2
+    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
+        "history"
+    ]
+    assert [h["job"] for h in history] == list(range(6))
+    assert sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) == list(range(6))
+    assert len({tuple(h["params"].values()) for h in history}) == 6

@@ -49,6 +49,9 @@ class Settings:
         0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0
     )
     precision: str = spec("bf16-mixed", help="Lightning precision", choices=PRECISIONS)
+    gradient_clip_val: float = spec(
+        0.0, help="clip the gradient norm at this value (0 = off; Swin's recipe uses 5)", min=0.0
+    )
     accelerator: str = spec("auto", help="Lightning accelerator (cpu, gpu, auto)")
     devices: Any = spec(1, help="Lightning devices (a count, a list or 'auto')")
     strategy: str = spec("auto", help="Lightning strategy (ddp for several devices)")
@@ -83,6 +86,7 @@ def _trainer(context: RunContext, settings: Settings):
             pl.callbacks.LearningRateMonitor(),
         ],
         precision=settings.precision,
+        gradient_clip_val=settings.gradient_clip_val or None,
         accelerator=settings.accelerator,
         devices=settings.devices,
         strategy=settings.strategy,
