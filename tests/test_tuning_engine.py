@@ -160,3 +160,22 @@ def test_heuristic_walks_to_neighbours_of_the_front():
         [SPACE.index({"model": "small", "skip": 4}), SPACE.index({"model": "medium", "skip": 5})]
     )
     assert heuristic(tuner) in _neighbours(tuner, low)
+
+
+def test_rank_weighting_trusts_sources_that_order_the_observations():
+    from enead.tuning.engine import discordant_share, rank_weighted_prior
+
+    observed = np.array([[0.0, 1.0], [0.2, 0.7], [0.5, 0.4], [1.0, 0.0]])
+    indices = np.array([0, 1, 2, 3])
+    good = np.zeros((6, 2))
+    good[:4] = observed * 0.5 + 0.1  # same order, other scale
+    reversed_ = np.zeros((6, 2))
+    reversed_[:4] = observed[::-1]
+    assert discordant_share(good[:4, 0], observed[:, 0]) == 0.0
+    assert discordant_share(reversed_[:4, 0], observed[:, 0]) == 1.0
+    np.testing.assert_allclose(rank_weighted_prior([good, reversed_], indices, observed), good)
+    assert rank_weighted_prior([reversed_], indices, observed) is None
+    # two equally good sources: the paper's average
+    np.testing.assert_allclose(
+        rank_weighted_prior([good, good + 0.2], indices, observed), good + 0.1
+    )

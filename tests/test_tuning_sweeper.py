@@ -156,7 +156,7 @@ def test_tune_experiment_searches_the_paper_knob_space():
         assert values == knobs[key.removeprefix("tune.")], key
 
 
-@pytest.mark.parametrize("method", ["heuristic", "rl", "random", "exhaustive"])
+@pytest.mark.parametrize("method", ["heuristic", "rl", "random", "exhaustive", "bo-rank"])
 def test_every_method_runs_through_the_sweeper(tmp_path, method):
     folder, done = sweep(
         tmp_path,

@@ -27,7 +27,8 @@ NDS = {"sparsebev": 0.55, "sparsefusion": 0.71, "bevfusion": 0.72, "bevfusion_e"
 def values(c):
     return {
         "flops": GFLOPS[c["model"]] / (c["skip"] + 1),
-        "nds": NDS[c["model"]] - 0.004 * c["skip"] * (1.5 if c["interpolation"] == "linear" else 1.0),
+        "nds": NDS[c["model"]]
+        - 0.004 * c["skip"] * (1.5 if c["interpolation"] == "linear" else 1.0),
     }
 
 
@@ -38,7 +39,9 @@ def test_ask_with_80_configurations(benchmark, observed, meta):
     high = SPACE.index({"model": "bevfusion_e", "skip": 0, "interpolation": "linear"})
     prior = meta_prior([np.random.default_rng(0).uniform(0, 1, (80, 2))]) if meta else None
     tuner = Instance(SPACE, {"flops": "minimize", "nds": "maximize"}, (low, high), prior=prior)
-    order = [low, high] + [i for i in np.random.default_rng(1).permutation(80) if i not in (low, high)]
+    order = [low, high] + [
+        i for i in np.random.default_rng(1).permutation(80) if i not in (low, high)
+    ]
     for index in order[:observed]:
         tuner.tell(int(index), values(configurations[int(index)]))
     picks = benchmark(tuner.ask)

@@ -53,6 +53,9 @@ class Instance:
     anchors: tuple[int, int]  # (lowest-computation, highest-computation) configuration indices
     seed: int = 0
     prior: NDArray | None = None  # (N, 2) normalised minimisation coordinates, or None
+    # meta_weighting "rank": the earlier instances' estimates, weighted anew at every ask by
+    # how well each ranks this instance's observations (rank_weighted_prior); overrides prior.
+    sources: list[NDArray] | None = None
     history: list[Observation] = field(default_factory=list)
     failed: set[int] = field(default_factory=set)  # evaluations that failed: never re-asked
 
@@ -141,13 +144,16 @@ class Instance:
         if extra:
             indices = np.concatenate([indices, [i for i, _ in extra]])
             points = np.vstack([points, [p for _, p in extra]])
-        base = self.prior[indices] if self.prior is not None else 0.0
+        prior = self.prior
+        if self.sources:
+            prior = rank_weighted_prior(self.sources, indices, points)
+        base = prior[indices] if prior is not None else 0.0
         means, stds = [], []
         for column in range(2):
             forest = Forest(self.seed).fit(self.features[indices], (points - base)[:, column])
             mean, variance = forest.predict(self.features)
-            if self.prior is not None:
-                mean = mean + self.prior[:, column]
+            if prior is not None:
+                mean = mean + prior[:, column]
             means.append(mean)
             stds.append(np.sqrt(variance))
         return np.column_stack(means), np.column_stack(stds)
@@ -224,3 +230,29 @@ def meta_prior(estimates: list[NDArray]) -> NDArray | None:
     """The paper's meta-surrogate: the average of the previous instances' normalised
     objective functions (None for the first instance)."""
     return np.mean(estimates, axis=0) if estimates else None
+
+
+def discordant_share(predicted: NDArray, observed: NDArray) -> float:
+    """Share of pairs of observations that ``predicted`` orders the other way round."""
+    n = len(observed)
+    if n < 2:
+        return 0.5
+    i, j = np.triu_indices(n, k=1)
+    return float(np.mean((predicted[i] < predicted[j]) != (observed[i] < observed[j])))
+
+
+def rank_weighted_prior(
+    sources: list[NDArray], indices: NDArray, points: NDArray
+) -> NDArray | None:
+    """A ranking-weighted meta prior (RGPE / ResTune style, simplified): each earlier
+    instance's estimate is weighted by w = max(0, 1 - 2 d), d its share of discordant pairs on
+    this instance's observations (both objectives pooled): 1 for a source that orders them
+    perfectly, 0 for one no better than chance. Equal weights give the paper's average; no
+    useful source gives no prior."""
+    weights = []
+    for source in sources:
+        d = np.mean([discordant_share(source[indices, c], points[:, c]) for c in range(2)])
+        weights.append(max(0.0, 1.0 - 2.0 * d))
+    if sum(weights) <= 0.0:
+        return None
+    return sum(w * s for w, s in zip(weights, sources, strict=True)) / sum(weights)

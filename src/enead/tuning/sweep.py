@@ -58,6 +58,7 @@ class SweepSettings:
     objectives: dict[str, str]
     instances: list[list[str]]
     meta: bool
+    meta_weighting: str
     requirements: dict[str, list[float]]
     anchors: tuple[int, int]
     method: str
@@ -100,6 +101,7 @@ class SweepSettings:
             objectives=objectives,
             instances=instances,
             meta=bool(settings.get("meta", True)),
+            meta_weighting=cls._weighting(settings.get("meta_weighting", "mean")),
             requirements=requirements,
             anchors=cls._anchors(space, settings, app_config),
             method=method,
@@ -111,6 +113,12 @@ class SweepSettings:
             convergence_patience=int(settings.get("convergence_patience", 5)),
             raw=settings,
         )
+
+    @staticmethod
+    def _weighting(value: Any) -> str:
+        if value not in ("mean", "rank"):
+            raise TuningError(f"hydra.sweeper.meta_weighting = {value!r}; allowed: mean, rank")
+        return str(value)
 
     @staticmethod
     def _anchors(
@@ -218,8 +226,16 @@ class TuningSweep:
         job = self.journal.next_job
         estimates, results = [], []
         for number, instance_overrides in enumerate(s.instances):
-            prior = meta_prior(estimates) if s.meta and s.method == "bo" else None
-            tuner = Instance(s.space, s.objectives, s.anchors, seed=s.seed + number, prior=prior)
+            transfer = s.meta and s.method == "bo"
+            rank = transfer and s.meta_weighting == "rank"
+            tuner = Instance(
+                s.space,
+                s.objectives,
+                s.anchors,
+                seed=s.seed + number,
+                prior=meta_prior(estimates) if transfer and not rank else None,
+                sources=list(estimates) if rank else None,
+            )
             rng = np.random.default_rng(s.seed + number)
             rest = [i for i in rng.permutation(len(configurations)) if i not in s.anchors]
             order = list(s.anchors) + [

@@ -20,6 +20,7 @@ class EneadBOSweeperConf:
     # Tuning instances, one after another: a list of override lists ([[]] = one instance).
     instances: list[list[str]] = field(default_factory=lambda: [[]])
     meta: bool = True  # the meta-surrogate: instance i > 1 starts from the earlier ones
+    meta_weighting: str = "mean"  # mean (the paper's average) | rank (ranking-weighted)
     requirements: dict[str, list[float]] = field(default_factory=dict)  # quality thresholds
     # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
     anchors: Any = None
