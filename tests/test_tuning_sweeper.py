@@ -158,19 +158,18 @@ def test_tune_experiment_searches_the_paper_knob_space():
 
 @pytest.mark.parametrize("method", ["heuristic", "rl", "random", "exhaustive", "bo-rank"])
 def test_every_method_runs_through_the_sweeper(tmp_path, method):
-    folder, done = sweep(
-        tmp_path,
-        f"hydra.sweeper.method={method}",
-        "hydra.sweeper.max_evals=5",
-        "hydra.sweeper.instances=[['level=1']]",
-    )
+    if method == "bo-rank":  # bo with the ranking-weighted meta prior on the second instance
+        chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.meta_weighting=rank"]
+    else:
+        chosen = [f"hydra.sweeper.method={method}"]
+    folder, done = sweep(tmp_path, *chosen, "hydra.sweeper.max_evals=5")
     assert done.returncode == 0, done.stderr[-3000:]
-    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
-        "history"
-    ]
-    params = [tuple(h["params"].values()) for h in history]
-    assert len(params) == len(set(params)) == 5
-    assert params[:2] == [("small", 5), ("large", 0)]  # every method starts from the anchors
+    results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
+    assert len(results["instances"]) == 2
+    for instance in results["instances"]:
+        params = [tuple(h["params"].values()) for h in instance["history"]]
+        assert len(params) == len(set(params)) == 5
+        assert params[:2] == [("small", 5), ("large", 0)]  # every method starts from the anchors
 
 
 def test_batches_run_in_parallel_with_joblib(tmp_path):
