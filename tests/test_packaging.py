@@ -79,3 +79,37 @@ def test_entry_point_runs_from_the_unpacked_wheel(wheel, tmp_path):
     )
     assert done.returncode == 0, done.stderr[-2000:]
     assert (tmp_path / "run" / "metrics.json").is_file()
+
+
+def test_wheel_ships_the_sweeper_plugin_and_hydra_finds_it(wheel, tmp_path):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert "hydra_plugins/enead_bo_sweeper/sweeper.py" in names
+    assert "hydra_plugins/__init__.py" not in names  # a namespace package, as Hydra requires
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    env = dict(os.environ, PYTHONPATH=str(site))
+    where = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "import hydra_plugins.enead_bo_sweeper.sweeper as m; print(m.__file__)",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=True,
+    ).stdout.strip()
+    assert where.startswith(str(site))
+    done = subprocess.run(
+        [sys.executable, "-m", "enead.train", "--info", "plugins"],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stderr[-2000:]
+    sweepers = done.stdout.split("Sweeper:")[1].split("Profiling")[0]
+    assert "EneadBOSweeper" in sweepers
+    assert "hydra_plugins.enead_bo_sweeper.sweeper " in done.stdout  # its module, scanned
