@@ -8,6 +8,9 @@ from hydra.plugins.sweeper import Sweeper
 from hydra.types import HydraContext, TaskFunction
 from omegaconf import DictConfig, OmegaConf
 
+# Registers hydra/sweeper=enead_bo also when Hydra finds this class through its entry point.
+from hydra_plugins.enead_bo_sweeper import config as _config  # noqa: F401
+
 
 class EneadBOSweeper(Sweeper):
     def __init__(self, **settings: Any) -> None:
