@@ -81,34 +81,32 @@ def test_entry_point_runs_from_the_unpacked_wheel(wheel, tmp_path):
     assert (tmp_path / "run" / "metrics.json").is_file()
 
 
+def _python_from_wheel(wheel, tmp_path, *args: str, timeout: float = 120):
+    """Run ``python *args`` with the unpacked wheel first on the path (it shadows the
+    editable checkout)."""
+    site = tmp_path / "site"
+    if not site.is_dir():
+        zipfile.ZipFile(wheel).extractall(site)
+    env = dict(os.environ, PYTHONPATH=str(site))
+    done = subprocess.run(
+        [sys.executable, *args],
+        env=env,
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=timeout,
+    )
+    return site, done
+
+
 def test_wheel_ships_the_sweeper_plugin_and_hydra_finds_it(wheel, tmp_path):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "hydra_plugins/enead_bo_sweeper/sweeper.py" in names
     assert "hydra_plugins/__init__.py" not in names  # a namespace package, as Hydra requires
-    site = tmp_path / "site"
-    zipfile.ZipFile(wheel).extractall(site)
-    env = dict(os.environ, PYTHONPATH=str(site))
-    where = subprocess.run(
-        [
-            sys.executable,
-            "-c",
-            "import hydra_plugins.enead_bo_sweeper.sweeper as m; print(m.__file__)",
-        ],
-        env=env,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        check=True,
-    ).stdout.strip()
-    assert where.startswith(str(site))
-    done = subprocess.run(
-        [sys.executable, "-m", "enead.train", "--info", "plugins"],
-        env=env,
-        capture_output=True,
-        text=True,
-        cwd=tmp_path,
-        timeout=120,
-    )
+    code = "import hydra_plugins.enead_bo_sweeper.sweeper as m; print(m.__file__)"
+    site, where = _python_from_wheel(wheel, tmp_path, "-c", code)
+    assert where.stdout.strip().startswith(str(site)), where.stderr
+    _, done = _python_from_wheel(wheel, tmp_path, "-m", "enead.train", "--info", "plugins")
     assert done.returncode == 0, done.stderr[-2000:]
     sweepers = done.stdout.split("Sweeper:")[1].split("Profiling")[0]
     assert "EneadBOSweeper" in sweepers

@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from enead.config.schemas import VehicleEnergyParams, spec
-from enead.perception.difficulty import assign_levels, scenario_nds
+from enead.perception.difficulty import assign_levels, labeller_fingerprint, scenario_nds
 from enead.perception.zoo import PerceptionConfig
 from enead.utils.run import stream_seed, write_json_atomic
 from enead.world.config import WorldConfig
@@ -211,18 +211,14 @@ def build_image_dataset(
     """Build (or verify and reuse) the labelled images; returns the manifest and statistics."""
     from tqdm.auto import tqdm
 
-    from enead.perception.configuration import _emulator_hash
-
     cache_dir = Path(cache_dir)
     dataset, _ = build_dataset(
         world, settings.scenarios, seed, energy, cache_dir, workers=settings.workers
     )
     records = list(dataset)
-    labeller = zoo.model(settings.labeller)
     key_payload = {
         "scenarios": [r.sha256 for r in records],
-        "labeller": [labeller.name, _emulator_hash(labeller)]
-        + [_emulator_hash(zoo.model(b)) for b in sorted(set(labeller.branches.values()))],
+        "labeller": labeller_fingerprint(zoo, settings.labeller),
         "settings": {k: v for k, v in asdict(settings).items() if k not in ("workers",)},
         "image_version": IMAGE_VERSION,
         "seed": seed,

@@ -119,7 +119,7 @@ class ConfigurationResult:
         }
 
 
-def _emulator_hash(model: PerceptionModel) -> str:
+def emulator_hash(model: PerceptionModel) -> str:
     payload = json.dumps(asdict(model.emulator), sort_keys=True)
     return hashlib.sha256(payload.encode()).hexdigest()[:12]
 
@@ -138,7 +138,7 @@ class DetectionCache:
         spec = record.spec
         key = (
             model.name,
-            _emulator_hash(model),
+            emulator_hash(model),
             record.sha256,
             spec.condition,
             spec.severity,

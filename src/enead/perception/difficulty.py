@@ -64,6 +64,16 @@ def assign_levels(nds: list[float], levels: int) -> list[int]:
     return result
 
 
+def labeller_fingerprint(zoo: PerceptionConfig, labeller: str) -> list[str]:
+    """What the labels depend on in the zoo: the labeller's name and emulator parameters (and
+    its branches' for a gated model): cached labels are reused only while these hold."""
+    from enead.perception.configuration import emulator_hash
+
+    model = zoo.model(labeller)
+    branches = sorted(set(model.branches.values()))
+    return [model.name, emulator_hash(model)] + [emulator_hash(zoo.model(b)) for b in branches]
+
+
 def scenario_levels(
     records: list[ScenarioRecord],
     zoo: PerceptionConfig,
@@ -78,14 +88,11 @@ def scenario_levels(
     import hashlib
     import json
 
-    from enead.perception.configuration import _emulator_hash
     from enead.utils.run import write_json_atomic
 
-    model = zoo.model(labeller)
     payload = {
         "scenarios": [r.sha256 for r in records],
-        "labeller": [model.name, _emulator_hash(model)]
-        + [_emulator_hash(zoo.model(b)) for b in sorted(set(model.branches.values()))],
+        "labeller": labeller_fingerprint(zoo, labeller),
         "levels": levels,
         "seed": seed,
     }
