@@ -8,7 +8,7 @@ is a table look-up and many seeds are cheap:
 - tuning curves: heuristic, rl and bo without meta from scratch; per iteration the normalised
   computation of the incumbent configurations (the dictionary's answers, cost min-max
   normalised with the instance's anchors) averaged over the accuracy requirements, mean and
-  spread over seeds and levels (the paper's "Normalized C-C");
+  spread over seeds of the mean over levels (the paper's "Normalized C-C");
 - transfer: level 2 with the meta prior of level 1 against level 2 from scratch;
 - evaluations until each method's dictionary equals the exhaustive one (median over seeds);
 - the table of configurations per level at the default requirement (A6 = 0.74).
@@ -203,15 +203,18 @@ def main(argv: list[str] | None = None) -> int:
     transfer = {"meta": [], "scratch": []}
     reach_meta = {"meta": [], "scratch": []}
     for seed in range(args.seeds):
+        per_level = {m: [] for m in methods}
         for values in levels.values():
             full = replay("random", space, values, seed, len(values))
             oracle = full.dictionary(thresholds)
             for method in methods:
                 tuner = replay(method, space, values, seed, budget)
-                curves[method].append(
+                per_level[method].append(
                     [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
                 )
                 reach[method].append(evaluations_to_oracle(tuner, oracle, thresholds))
+        for method in methods:  # one curve per seed: the mean over the levels
+            curves[method].append(np.mean(per_level[method], axis=0).tolist())
         if 2 in levels:
             first = replay("bo", space, levels[1], seed, budget)
             prior = meta_prior([first.function_estimate()])
@@ -227,9 +230,12 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _median(values: list) -> float | None:
-    found = [v for v in values if v is not None]
-    return float(np.median(found)) if len(found) == len(values) and found else None
+def _median(values: list, budget: int) -> str:
+    """Median evaluations, a run that never got there counting as more than the budget."""
+    reached = [v for v in values if v is not None]
+    median = float(np.median([v if v is not None else np.inf for v in values]))
+    shown = f"{median:g}" if np.isfinite(median) else f"> {budget}"
+    return f"{shown} (reached in {len(reached)} of {len(values)} runs)"
 
 
 def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thresholds) -> None:
@@ -258,7 +264,7 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
             axis.fill_between(iterations, mean - std, mean + std, alpha=0.2)
         axis.set_xlabel("evaluations")
         axis.set_ylabel("normalised C-C (mean over requirements)")
-        axis.set_title(f"{name} (emulated)")
+        axis.set_title(f"{name} (emulated): mean and spread over seeds")
         axis.legend()
         figure.tight_layout()
         figure.savefig(out / f"{file}.png", dpi=110)
@@ -271,8 +277,8 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
         "| method | median evaluations to the exhaustive dictionary |",
         "|---|---|",
     ]
-    lines += [f"| {m} | {_median(v)} |" for m, v in reach.items()]
-    lines += [f"| bo, level 2, {k} | {_median(v)} |" for k, v in reach_meta.items() if v]
+    lines += [f"| {m}, every level | {_median(v, budget)} |" for m, v in reach.items()]
+    lines += [f"| bo, level 2, {k} | {_median(v, budget)} |" for k, v in reach_meta.items() if v]
     lines += [
         "",
         f"Exhaustive configuration per level at {a6}:",
