@@ -189,3 +189,17 @@ def test_batches_run_in_parallel_with_joblib(tmp_path):
     assert [h["job"] for h in history] == list(range(6))
     assert sorted(int(p.name) for p in folder.iterdir() if p.name.isdigit()) == list(range(6))
     assert len({tuple(h["params"].values()) for h in history}) == 6
+
+
+def test_results_are_written_after_each_instance(tmp_path):
+    # In the second instance the low anchor (small, skip 5) fails, which stops the sweep
+    # (no normalisation without both anchors); the first instance's results are on disk.
+    folder, done = sweep(
+        tmp_path,
+        "hydra.sweeper.instances=[['level=1'],['level=2','fail_skip=5']]",
+        "hydra.sweeper.max_evals=4",
+    )
+    assert done.returncode != 0 and "anchor configuration" in done.stderr
+    results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
+    assert [i["overrides"] for i in results["instances"]] == [["level=1"]]
+    assert len(results["instances"][0]["history"]) == 4

@@ -282,7 +282,10 @@ class TuningSweep:
             results.append(
                 self._instance_result(number, instance_overrides, tuner, history, configurations)
             )
-        self._write(results)
+            self._write(
+                results
+            )  # after every instance: a long sweep's finished levels are readable
+
         return {"instances": results}
 
     def _entry(
