@@ -12,17 +12,22 @@ from .conftest import run_cli
 from .test_train import documented_keys, has_key
 
 
-@pytest.fixture(scope="module")
-def smoke_run(tmp_path_factory):
-    run_dir = tmp_path_factory.mktemp("classifier")
-    done = run_cli(
+def run_smoke(run_dir, *overrides):
+    return run_cli(
         "-m",
         "enead.train",
         "+experiment=classifier",
         "+smoke=ci",
         f"hydra.run.dir={run_dir}",
+        *overrides,
         timeout=300,
     )
+
+
+@pytest.fixture(scope="module")
+def smoke_run(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("classifier")
+    done = run_smoke(run_dir)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     return run_dir, done
 
@@ -53,27 +58,13 @@ def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
     assert list((run_dir / "tensorboard").rglob("events.out.tfevents.*"))
     # A rerun into the same directory resumes: Lightning restores the finished epoch and
     # trains no further (max_epochs reached), so the run takes no training steps.
-    again = run_cli(
-        "-m",
-        "enead.train",
-        "+experiment=classifier",
-        "+smoke=ci",
-        f"hydra.run.dir={run_dir}",
-        timeout=300,
-    )
+    again = run_smoke(run_dir)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "Restoring states from the checkpoint" in again.stdout + again.stderr
 
 
 def test_a_bad_manifest_is_a_config_message(tmp_path):
-    done = run_cli(
-        "-m",
-        "enead.train",
-        "+experiment=classifier",
-        "+smoke=ci",
-        f"classifier.manifest={tmp_path / 'none.json'}",
-        f"hydra.run.dir={tmp_path / 'run'}",
-    )
+    done = run_smoke(tmp_path / "run", f"classifier.manifest={tmp_path / 'none.json'}")
     assert done.returncode != 0
     assert "none.json does not exist" in done.stdout + done.stderr
 

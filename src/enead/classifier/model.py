@@ -106,7 +106,6 @@ class DifficultyClassifier(pl.LightningModule):
         self.head = make_head(self.encoder.num_features, head["hidden"], head["dropout"], levels)
         self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
-        self.levels = levels
 
     def normalise(self, images: torch.Tensor) -> torch.Tensor:
         """uint8 (B, 3, H, W) -> the encoder's normalised float input."""

@@ -20,8 +20,6 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from enead.utils.run import lookup_metric
-
 log = logging.getLogger(__name__)
 
 
@@ -91,12 +89,8 @@ class MetricsTable(Callback):
         reference: dict[str, dict[str, Any]] | None = None,
         reference_columns: list[dict[str, Any]] | None = None,
     ) -> None:
-        def plain(x):
-            return (
-                OmegaConf.to_container(x, resolve=True)
-                if isinstance(x, DictConfig | list) or OmegaConf.is_config(x)
-                else x
-            )
+        def plain(x):  # Hydra hands over DictConfig / ListConfig nodes
+            return OmegaConf.to_container(x, resolve=True) if OmegaConf.is_config(x) else x
 
         self.name, self.title, self.note, self.key = name, title, note, key
         self.columns = plain(columns)
@@ -125,6 +119,3 @@ class MetricsTable(Callback):
         writer.writerows(rows)
         _atomic_write(sweep_dir / f"{self.name}.csv", buffer.getvalue())
         log.info("table: %s (.md, .csv)", sweep_dir / self.name)
-
-
-__all__ = ["MetricsTable", "tabulate", "lookup_metric"]

@@ -14,7 +14,7 @@ import importlib
 import json
 import logging
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -68,7 +68,6 @@ class SweepSettings:
     max_failure_rate: float
     convergence_tolerance: float
     convergence_patience: int
-    raw: dict[str, Any] = field(default_factory=dict)
 
     @classmethod
     def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
@@ -111,7 +110,6 @@ class SweepSettings:
             max_failure_rate=rate,
             convergence_tolerance=float(settings.get("convergence_tolerance", 0.0)),
             convergence_patience=int(settings.get("convergence_patience", 5)),
-            raw=settings,
         )
 
     @staticmethod
@@ -201,7 +199,7 @@ class TuningSweep:
         self.sweep_dir = Path(config.hydra.sweep.dir)
         self.journal = Journal(self.sweep_dir / "journal.jsonl")
 
-    def _propose(self, tuner: Instance, rng: np.random.Generator, order: list[int]) -> list[int]:
+    def _propose(self, tuner: Instance, order: list[int]) -> list[int]:
         s = self.settings
         if s.method == "bo":
             return tuner.ask(s.batch_size)
@@ -255,7 +253,7 @@ class TuningSweep:
                             "instance %d converged after %d evaluations", number, len(tuner.done)
                         )
                         break
-                picks = self._propose(tuner, rng, order)
+                picks = self._propose(tuner, order)
                 picks = picks[: min(s.max_evals, len(configurations)) - len(tuner.done)]
                 if not picks:
                     break
