@@ -201,20 +201,60 @@ def emulate(
     """
     gt = ground_truth(clip)
     visible = clip.box_occlusion < NO_POINTS_OCCLUSION  # the rows ground_truth() kept
-    logit_offset, error_scale, fp_scale = params.effect(condition, severity)
-    d = params.detection
+    effect = params.effect(condition, severity)
     tracks, track_row = np.unique(clip.box_track[visible], return_inverse=True)
     n_tracks, frames = len(tracks), clip.frames
-    rho_detect = float(np.exp(-step_s / d.correlation_s))
-    rho_error = float(np.exp(-step_s / params.errors.correlation_s))
+    rho_detect, rho_error = _correlations(params, step_s)
     detect_latent = _ar1(rng, 1, n_tracks, frames, rho_detect)[0, track_row, gt.frame]
     # channels: 0-1 centre, 2-4 size, 5 unused (kept so the random streams, and with them
     # the fitted parameters' check figures, stay as fitted), 6 yaw, 7-8 velocity
     errors = _ar1(rng, 9, n_tracks, frames, rho_error)[:, track_row, gt.frame]
-    score_noise = rng.standard_normal(len(gt))
+    draws = _Draws(
+        detect_latent,
+        errors,
+        score_noise=rng.standard_normal(len(gt)),
+        flip=rng.random(len(gt)),
+        wrong=rng.random(len(gt)),
+    )
+    tp, detected = _observe(gt, clip.box_occlusion[visible].astype(float), draws, params, effect)
+    fp = _ghosts(rng, frames, params, effect[2], step_s)
+    detections = Boxes.concat([tp, fp])
+    return (detections, detected) if return_detected else detections
 
+
+def _correlations(params: EmulatorParams, step_s: float) -> tuple[float, float]:
+    """AR(1) coefficients per frame of the misses and of the continuous errors."""
+    return (
+        float(np.exp(-step_s / params.detection.correlation_s)),
+        float(np.exp(-step_s / params.errors.correlation_s)),
+    )
+
+
+@dataclass
+class _Draws:
+    """The random numbers behind one set of ground-truth rows' detections."""
+
+    detect_latent: NDArray  # (n,) N(0, 1), AR(1) along each track
+    errors: NDArray  # (9, n) N(0, 1), AR(1) along each track
+    score_noise: NDArray  # (n,) N(0, 1)
+    flip: NDArray  # (n,) U(0, 1)
+    wrong: NDArray  # (n,) U(0, 1)
+
+
+def _observe(
+    gt: Boxes,
+    occlusion: NDArray,
+    draws: _Draws,
+    params: EmulatorParams,
+    effect: tuple[float, float, float],
+) -> tuple[Boxes, NDArray]:
+    """The detections of ground-truth rows, given their draws; (true positives, detected).
+
+    The error model itself, shared by the whole-clip emulator and the streaming one.
+    """
+    logit_offset, error_scale, _ = effect
+    d = params.detection
     distance = np.hypot(gt.translation[:, 0], gt.translation[:, 1])
-    occlusion = clip.box_occlusion[visible].astype(float)
     class_offset = np.array([d.class_logit.get(name, 0.0) for name in VEHICLE_CLASSES])
     logit = (
         d.base_logit
@@ -223,9 +263,9 @@ def emulate(
         + class_offset[gt.class_id]
         + logit_offset
     )
-    detected = _norm_cdf(detect_latent) < _sigmoid(logit)
+    detected = _norm_cdf(draws.detect_latent) < _sigmoid(logit)
 
-    e = params.errors
+    e, errors = params.errors, draws.errors
     radial_std = (e.translation_m + e.translation_per_m * distance) * error_scale
     radial_dir = gt.translation[:, :2] / np.maximum(distance, 1e-6)[:, None]
     tangent_dir = np.column_stack([-radial_dir[:, 1], radial_dir[:, 0]])
@@ -238,11 +278,11 @@ def emulate(
     size = gt.size_wlh * np.exp(e.size_log_std * error_scale * errors[2:5].T)
     # flips are drawn per frame: rare events, and drawn independently they average out
     # (AR(1)-correlated flips would make mAOE depend on a handful of long flipped runs)
-    flip = rng.random(len(gt)) < e.yaw_flip_prob
+    flip = draws.flip < e.yaw_flip_prob
     yaw = gt.yaw + e.yaw_std_rad * error_scale * errors[6] + np.where(flip, np.pi, 0.0)
     yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
     velocity = gt.velocity + e.velocity_std_mps * error_scale * errors[7:9].T
-    wrong = rng.random(len(gt)) < e.attribute_error_prob
+    wrong = draws.wrong < e.attribute_error_prob
     other = np.where(
         gt.attribute == ATTRIBUTES.index("vehicle.moving"),
         ATTRIBUTES.index("vehicle.stopped"),
@@ -250,8 +290,7 @@ def emulate(
     )
     attribute = np.where(wrong, other, gt.attribute)
     s = params.scores
-    score = _sigmoid(s.tp_offset + s.tp_quality * logit + s.noise_std * score_noise)
-
+    score = _sigmoid(s.tp_offset + s.tp_quality * logit + s.noise_std * draws.score_noise)
     tp = Boxes(
         gt.frame[detected],
         translation[detected],
@@ -262,9 +301,53 @@ def emulate(
         attribute[detected],
         score[detected],
     )
-    fp = _ghosts(rng, frames, params, fp_scale, step_s)
-    detections = Boxes.concat([tp, fp])
-    return (detections, detected) if return_detected else detections
+    return tp, detected
+
+
+def _ghost_draws(rng: np.random.Generator, n: int, params: EmulatorParams) -> dict[str, NDArray]:
+    """Class, place, size, heading, velocity, score logit and attribute of ``n`` new ghosts."""
+    class_id = rng.choice(len(VEHICLE_CLASSES), n, p=[0.8, 0.12, 0.08])
+    radius = 50.0 * np.sqrt(rng.random(n))
+    angle = rng.uniform(-np.pi, np.pi, n)
+    centre = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
+    wlh = np.array([CLASS_MEAN_WLH[name] for name in VEHICLE_CLASSES])[class_id]
+    wlh = wlh * np.exp(0.1 * rng.standard_normal((n, 3)))
+    yaw = rng.uniform(-np.pi, np.pi, n)
+    velocity = rng.normal(0.0, 3.0, (n, 2))
+    score_logit = params.scores.fp_offset + params.scores.noise_std * rng.standard_normal(n)
+    attribute = rng.integers(1, 3, n)
+    return {
+        "class_id": class_id,
+        "centre": centre,
+        "wlh": wlh,
+        "yaw": yaw,
+        "velocity": velocity,
+        "score_logit": score_logit,
+        "attribute": attribute,
+    }
+
+
+def _ghost_boxes(
+    rng: np.random.Generator,
+    ghosts: dict[str, NDArray],
+    which: NDArray,
+    frame: NDArray,
+    age: NDArray,
+    step_s: float,
+) -> Boxes:
+    """Boxes of ghosts ``which`` at ``age`` frames after their birth, in frames ``frame``."""
+    wlh = ghosts["wlh"][which]
+    xy = ghosts["centre"][which] + ghosts["velocity"][which] * (age * step_s)[:, None]
+    return Boxes(
+        frame,
+        np.column_stack([xy, wlh[:, 2] / 2.0]),
+        wlh,
+        ghosts["yaw"][which],
+        ghosts["velocity"][which],
+        ghosts["class_id"][which],
+        ghosts["attribute"][which],
+        _sigmoid(ghosts["score_logit"][which] + 0.2 * rng.standard_normal(len(which))),
+    )
 
 
 def _ghosts(
@@ -276,31 +359,94 @@ def _ghosts(
     start = np.repeat(np.arange(frames), births)
     n = len(start)
     life = np.maximum(1, np.ceil(rng.exponential(fp.lifetime_s / step_s, n))).astype(int)
-    class_id = rng.choice(len(VEHICLE_CLASSES), n, p=[0.8, 0.12, 0.08])
-    radius = 50.0 * np.sqrt(rng.random(n))
-    angle = rng.uniform(-np.pi, np.pi, n)
-    centre = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
-    wlh = np.array([CLASS_MEAN_WLH[name] for name in VEHICLE_CLASSES])[class_id]
-    wlh = wlh * np.exp(0.1 * rng.standard_normal((n, 3)))
-    yaw = rng.uniform(-np.pi, np.pi, n)
-    velocity = rng.normal(0.0, 3.0, (n, 2))
-    score_logit = params.scores.fp_offset + params.scores.noise_std * rng.standard_normal(n)
-    attribute = rng.integers(1, 3, n)
+    ghosts = _ghost_draws(rng, n, params)
     # expand every ghost over its lifetime
     ghost = np.repeat(np.arange(n), life)
     age = np.arange(len(ghost)) - np.repeat(np.cumsum(life) - life, life)
     frame = start[ghost] + age
     keep = frame < frames
     ghost, frame, age = ghost[keep], frame[keep], age[keep]
-    xy = centre[ghost] + velocity[ghost] * (age * step_s)[:, None]
-    translation = np.column_stack([xy, wlh[ghost, 2] / 2.0])
-    return Boxes(
-        frame,
-        translation,
-        wlh[ghost],
-        yaw[ghost],
-        velocity[ghost],
-        class_id[ghost],
-        attribute[ghost],
-        _sigmoid(score_logit[ghost] + 0.2 * rng.standard_normal(len(ghost))),
-    )
+    return _ghost_boxes(rng, ghosts, ghost, frame, age, step_s)
+
+
+class StreamingEmulator:
+    """The same error model, one frame at a time, for closed-loop driving.
+
+    A policy changes the ego's path, so the future ground truth is unknown and the
+    whole-clip :func:`emulate` cannot be used. This keeps each track's AR(1) state (one
+    latent for misses, nine for the errors) from frame to frame, and the live ghost tracks,
+    and emits the detections of each new frame: the recurrence of :func:`_ar1`, step by
+    step. A track that leaves the sensor's range and returns starts a fresh state. The
+    random stream differs from :func:`emulate`'s, the statistics do not (tested).
+    """
+
+    def __init__(
+        self,
+        params: EmulatorParams,
+        condition: str,
+        severity: int,
+        rng: np.random.Generator,
+        step_s: float = 0.05,
+    ) -> None:
+        self.params, self.rng, self.step_s = params, rng, step_s
+        self.effect = params.effect(condition, severity)
+        rho_detect, rho_error = _correlations(params, step_s)
+        self._rho = np.array([rho_detect] + [rho_error] * 9)
+        self._tracks = np.zeros(0, dtype=np.int64)  # sorted ids of the last frame's tracks
+        self._state = np.zeros((0, 10))
+        self._ghosts = _ghost_draws(rng, 0, params)
+        self._ghost_age = np.zeros(0, dtype=int)  # frames since birth; alive while < life
+        self._ghost_life = np.zeros(0, dtype=int)
+
+    def step(self, frame: Clip, elapsed: int = 1) -> Boxes:
+        """Detections (frame index 0) of a one-frame clip of ground truth.
+
+        ``elapsed``: frames since the previous call. A configuration that skips frames runs
+        the detector on key frames only; its errors then decorrelate over the whole gap, as
+        they do when key frames are picked from a whole-clip emulation.
+        """
+        if frame.frames != 1:
+            raise ValueError(f"StreamingEmulator.step takes one frame, got {frame.frames}")
+        if elapsed < 1:
+            raise ValueError(f"elapsed = {elapsed}: at least one frame passes between calls")
+        rho = self._rho**elapsed
+        gt = ground_truth(frame)
+        visible = frame.box_occlusion < NO_POINTS_OCCLUSION
+        tracks = frame.box_track[visible].astype(np.int64)
+        state = self.rng.standard_normal((len(tracks), 10))  # a new track starts stationary
+        if len(self._tracks) and len(tracks):
+            where = np.searchsorted(self._tracks, tracks).clip(max=len(self._tracks) - 1)
+            known = self._tracks[where] == tracks
+            state[known] = rho * self._state[where[known]] + np.sqrt(1.0 - rho**2) * state[known]
+        order = np.argsort(tracks)
+        self._tracks, self._state = tracks[order], state[order]
+        draws = _Draws(
+            state[:, 0],
+            state[:, 1:].T,
+            score_noise=self.rng.standard_normal(len(gt)),
+            flip=self.rng.random(len(gt)),
+            wrong=self.rng.random(len(gt)),
+        )
+        tp, _ = _observe(
+            gt, frame.box_occlusion[visible].astype(float), draws, self.params, self.effect
+        )
+        for _ in range(elapsed - 1):  # ghosts are born and die in the skipped frames too
+            self._advance_ghosts()
+        self._advance_ghosts()
+        age = self._ghost_age
+        ghosts = _ghost_boxes(
+            self.rng, self._ghosts, np.arange(len(age)), np.zeros(len(age), int), age, self.step_s
+        )
+        return Boxes.concat([tp, ghosts])
+
+    def _advance_ghosts(self) -> None:
+        """One frame of the ghost tracks: age the live ones, drop the dead, add the born."""
+        fp = self.params.false_positives
+        age = self._ghost_age + 1
+        alive = age < self._ghost_life
+        born = int(self.rng.poisson(fp.rate_per_frame * self.effect[2]))
+        life = np.maximum(1, np.ceil(self.rng.exponential(fp.lifetime_s / self.step_s, born)))
+        new = _ghost_draws(self.rng, born, self.params)
+        self._ghosts = {k: np.concatenate([v[alive], new[k]]) for k, v in self._ghosts.items()}
+        self._ghost_age = np.concatenate([age[alive], np.zeros(born, dtype=int)])
+        self._ghost_life = np.concatenate([self._ghost_life[alive], life.astype(int)])

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from enead.world.config import SensorConfig
 from enead.world.geometry import occlusion, to_ego_frame
-from enead.world.sim import HighwaySimulation
+from enead.world.sim import EgoState, HighwaySimulation, Neighbours
 
 FORMAT_VERSION = 1
 
@@ -60,6 +61,23 @@ class Clip:
 
     def frame_slice(self, frame: int) -> slice:
         return slice(int(self.frame_box_start[frame]), int(self.frame_box_start[frame + 1]))
+
+    def at(self, frame: int) -> Clip:
+        """Frame ``frame`` alone, as a one-frame clip (the form closed-loop perception takes)."""
+        rows = self.frame_slice(frame)
+        per_frame = {"time_s", "ego_xy", "ego_heading_rad", "ego_speed_mps", "ego_accel_mps2"}
+        per_frame |= {"ego_lane", "ego_lateral_offset_m", "ego_road_position_m"}
+        values = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in per_frame:
+                values[f.name] = value[frame : frame + 1]
+            elif f.name.startswith("box_"):
+                values[f.name] = value[rows]
+            else:
+                values[f.name] = value
+        values["frame_box_start"] = np.array([0, rows.stop - rows.start], dtype=np.int64)
+        return Clip(**values)
 
     def save(self, path: Path) -> None:
         """Write atomically: the file is complete or absent."""
@@ -112,24 +130,12 @@ def record(sim: HighwaySimulation, duration_s: float) -> Clip:
     ego_rows, raw = [], []
     for _ in range(frames):
         sim.step()
-        ego = sim.ego_state()
-        ego_rows.append(
-            (
-                sim.time_s,
-                *ego.xy,
-                ego.heading_rad,
-                ego.speed_mps,
-                ego.accel_mps2,
-                ego.lane,
-                ego.lateral_offset_m,
-                ego.road_position_m,
-            )
-        )
+        ego_rows.append(ego_row(sim.time_s, sim.ego_state()))
         raw.append(sim.neighbours())
     consumed1, regenerated1 = sim.battery_energy_wh()
     ego_table = np.asarray(ego_rows, dtype=np.float64)
     return _assemble(
-        sim,
+        sim.world.sensor,
         ego_table,
         raw,
         np.asarray(sim.measured_density),
@@ -137,8 +143,37 @@ def record(sim: HighwaySimulation, duration_s: float) -> Clip:
     )
 
 
+def ego_row(time_s: float, ego: EgoState) -> tuple[float, ...]:
+    """One row of the ego table that :func:`record` and :func:`snapshot` assemble."""
+    return (
+        time_s,
+        *ego.xy,
+        ego.heading_rad,
+        ego.speed_mps,
+        ego.accel_mps2,
+        ego.lane,
+        ego.lateral_offset_m,
+        ego.road_position_m,
+    )
+
+
+def snapshot(sensor: SensorConfig, time_s: float, ego: EgoState, neighbours: Neighbours) -> Clip:
+    """The current frame as a one-frame clip: what closed-loop perception sees now.
+
+    Any simulator that gives the ego's state and its neighbours in a global frame (SUMO,
+    highway-env) yields the same clip fields as a recorded clip.
+    """
+    return _assemble(
+        sensor,
+        np.asarray([ego_row(time_s, ego)], dtype=np.float64),
+        [neighbours],
+        np.zeros(0),
+        np.zeros(2),
+    )
+
+
 def _assemble(
-    sim: HighwaySimulation, ego: NDArray, raw: list, density: NDArray, battery: NDArray
+    sensor: SensorConfig, ego: NDArray, raw: list, density: NDArray, battery: NDArray
 ) -> Clip:
     counts = np.array([len(n.track) for n in raw])
     frame_of = np.repeat(np.arange(len(raw)), counts)
@@ -167,7 +202,7 @@ def _assemble(
         cat["lateral_speed_mps"],
     )
     distance = np.linalg.norm(centre, axis=1)
-    keep = distance <= sim.world.sensor.range_m
+    keep = distance <= sensor.range_m
     frame_of, centre, yaw, velocity, distance = (
         frame_of[keep],
         centre[keep],
@@ -176,7 +211,7 @@ def _assemble(
         distance[keep],
     )
     size_lwh = cat["size_lwh"][keep]
-    hidden = _occlusion(frame_of, len(raw), centre, yaw, size_lwh, sim.world.sensor)
+    hidden = _occlusion(frame_of, len(raw), centre, yaw, size_lwh, sensor)
     starts = np.zeros(len(raw) + 1, dtype=np.int64)
     np.cumsum(np.bincount(frame_of, minlength=len(raw)), out=starts[1:])
     return Clip(

@@ -1,0 +1,121 @@
+"""A perception configuration run online, frame by frame, for closed-loop driving.
+
+The configuration evaluator (enead.perception.configuration) scores a configuration on
+recorded clips; a driving policy needs the same perception while it changes the ego's path.
+:class:`PerceptionStream` runs the configuration's detector emulator on key frames (every
+``skip + 1``-th frame, :class:`~enead.perception.emulator.StreamingEmulator`) and fills the
+frames between with the configured interpolation, using the evaluator's own filling
+functions (``fill_linear``, ``Predictor.fill``) on a window of the frames seen so far. Only
+the past is used: a skipped frame takes the last key frame's detections forward. Every
+number it produces is emulated.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from enead.config.schemas import DeviceProfile
+from enead.energy.perception import fp32_equivalent_flops
+from enead.perception.configuration import Configuration, fill_linear
+from enead.perception.emulator import StreamingEmulator
+from enead.perception.nds import Boxes
+from enead.perception.zoo import PerceptionConfig
+from enead.world.clip import Clip
+
+
+@dataclass
+class _Window:
+    """Ego poses of recent frames: what the filling functions read from a clip."""
+
+    time_s: np.ndarray
+    ego_xy: np.ndarray
+    ego_heading_rad: np.ndarray
+
+
+class PerceptionStream:
+    """One configuration, one scenario's condition: ``step(frame) -> detections``."""
+
+    def __init__(
+        self,
+        zoo: PerceptionConfig,
+        configuration: Configuration,
+        condition: str,
+        severity: int,
+        device: DeviceProfile,
+        rng: np.random.Generator,
+        step_s: float = 0.05,
+        predictor=None,
+    ) -> None:
+        model = zoo.model(configuration.model)
+        # a gated model (EcoFusion) runs the branch of the scene's condition
+        branch = zoo.model(model.branches[condition]) if model.branches else model
+        if configuration.interpolation == "prediction" and configuration.skip and not predictor:
+            raise RuntimeError(
+                "interpolation 'prediction' needs the trajectory predictor: train it with "
+                "`python -m enead.train +experiment=predictor`"
+            )
+        self.configuration, self.step_s, self.predictor = configuration, step_s, predictor
+        self.emulator = StreamingEmulator(branch.emulator, condition, severity, rng, step_s)
+        self.flops_per_run = fp32_equivalent_flops(
+            branch.cost.gflops_per_run * 1e9, branch.cost.precision, device
+        )
+        self.flops = 0.0  # FP32-equivalent, detector runs and predictor together
+        self.runs = 0
+        self.frame = 0  # frames seen
+        history = 1 if configuration.interpolation == "linear" else _prediction_history()
+        period = configuration.skip + 1
+        self._poses: deque[tuple[float, float, float, float]] = deque(maxlen=history * period)
+        self._keys: deque[tuple[int, Boxes]] = deque(maxlen=history)
+
+    def step(self, frame: Clip) -> Boxes:
+        """The perceived boxes (frame index 0, ego frame) of a one-frame ground-truth clip."""
+        period = self.configuration.skip + 1
+        self._poses.append(
+            (
+                float(frame.time_s[0]),
+                float(frame.ego_xy[0, 0]),
+                float(frame.ego_xy[0, 1]),
+                float(frame.ego_heading_rad[0]),
+            )
+        )
+        index = self.frame
+        self.frame += 1
+        if index % period == 0:
+            detections = self.emulator.step(frame, elapsed=period if index else 1)
+            self._keys.append((index, detections))
+            self.runs += 1
+            self.flops += self.flops_per_run
+            return detections
+        return self._fill(index)
+
+    def _fill(self, index: int) -> Boxes:
+        """Frame ``index`` from the key frames kept, with the configured interpolation."""
+        first = self._keys[0][0]
+        poses = np.asarray(self._poses)[-(index - first + 1) :]  # frames first..index
+        window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
+        key = Boxes.concat([boxes for _, boxes in self._keys], [k - first for k, _ in self._keys])
+        key_of_frame = ((np.arange(index - first + 1)) // (self.configuration.skip + 1)) * (
+            self.configuration.skip + 1
+        )
+        if self.configuration.interpolation == "linear":
+            filled = fill_linear(window, key, key_of_frame)
+        else:
+            filled, extra_flops = self.predictor.fill(window, key, key_of_frame, self.step_s)
+            latest = self._keys[-1]
+            if index == latest[0] + 1 and len(key):
+                # the network predicts every horizon of an object at once, so its FLOPs
+                # count once per key frame: the latest key frame's share of this call's
+                self.flops += extra_flops * len(latest[1]) / len(key)
+        last = filled.frame == index - first
+        out = filled.select(last)
+        out.frame = np.zeros(len(out), dtype=int)
+        return out
+
+
+def _prediction_history() -> int:
+    from enead.perception.prediction import HISTORY
+
+    return HISTORY
