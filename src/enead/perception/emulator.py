@@ -445,6 +445,9 @@ class StreamingEmulator:
         age = self._ghost_age + 1
         alive = age < self._ghost_life
         born = int(self.rng.poisson(fp.rate_per_frame * self.effect[2]))
+        if born == 0 and alive.all():  # the common case: nothing born, nothing died
+            self._ghost_age = age
+            return
         life = np.maximum(1, np.ceil(self.rng.exponential(fp.lifetime_s / self.step_s, born)))
         new = _ghost_draws(self.rng, born, self.params)
         self._ghosts = {k: np.concatenate([v[alive], new[k]]) for k, v in self._ghosts.items()}

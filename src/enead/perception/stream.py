@@ -70,8 +70,18 @@ class PerceptionStream:
         self._poses: deque[tuple[float, float, float, float]] = deque(maxlen=history * period)
         self._keys: deque[tuple[int, Boxes]] = deque(maxlen=history)
 
+    @property
+    def detects_next(self) -> bool:
+        """Whether the next frame is a key frame (the detector runs, and needs occlusion)."""
+        return self.frame % (self.configuration.skip + 1) == 0
+
     def step(self, frame: Clip) -> Boxes:
         """The perceived boxes (frame index 0, ego frame) of a one-frame ground-truth clip."""
+        self.advance(frame)
+        return self.current()
+
+    def advance(self, frame: Clip) -> None:
+        """Take the next frame: its ego pose, and on a key frame the detector's output."""
         period = self.configuration.skip + 1
         self._poses.append(
             (
@@ -88,11 +98,28 @@ class PerceptionStream:
             self._keys.append((index, detections))
             self.runs += 1
             self.flops += self.flops_per_run
+
+    def current(self) -> Boxes:
+        """The perceived boxes of the last frame taken (filled when it was skipped)."""
+        index = self.frame - 1
+        if index < 0:
+            raise RuntimeError("PerceptionStream.current() before any frame")
+        key_index, detections = self._keys[-1]
+        if key_index == index:
             return detections
         return self._fill(index)
 
     def _fill(self, index: int) -> Boxes:
-        """Frame ``index`` from the key frames kept, with the configured interpolation."""
+        """Skipped frame ``index`` from the key frames kept, by the configured interpolation."""
+        if self.configuration.interpolation == "linear":
+            # the last key frame and this one are all the linear filling reads
+            key_index, key = self._keys[-1]
+            poses = np.asarray([self._poses[key_index - index - 1], self._poses[-1]])
+            window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
+            filled = fill_linear(window, key, np.zeros(2, dtype=int))
+            out = filled.select(filled.frame == 1)
+            out.frame = np.zeros(len(out), dtype=int)
+            return out
         first = self._keys[0][0]
         poses = np.asarray(self._poses)[-(index - first + 1) :]  # frames first..index
         window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
@@ -100,15 +127,12 @@ class PerceptionStream:
         key_of_frame = ((np.arange(index - first + 1)) // (self.configuration.skip + 1)) * (
             self.configuration.skip + 1
         )
-        if self.configuration.interpolation == "linear":
-            filled = fill_linear(window, key, key_of_frame)
-        else:
-            filled, extra_flops = self.predictor.fill(window, key, key_of_frame, self.step_s)
-            latest = self._keys[-1]
-            if index == latest[0] + 1 and len(key):
-                # the network predicts every horizon of an object at once, so its FLOPs
-                # count once per key frame: the latest key frame's share of this call's
-                self.flops += extra_flops * len(latest[1]) / len(key)
+        filled, extra_flops = self.predictor.fill(window, key, key_of_frame, self.step_s)
+        latest = self._keys[-1]
+        if index == latest[0] + 1 and len(key):
+            # the network predicts every horizon of an object at once, so its FLOPs count
+            # once per key frame: the latest key frame's share of this call's
+            self.flops += extra_flops * len(latest[1]) / len(key)
         last = filled.frame == index - first
         out = filled.select(last)
         out.frame = np.zeros(len(out), dtype=int)

@@ -157,11 +157,20 @@ def ego_row(time_s: float, ego: EgoState) -> tuple[float, ...]:
     )
 
 
-def snapshot(sensor: SensorConfig, time_s: float, ego: EgoState, neighbours: Neighbours) -> Clip:
+def snapshot(
+    sensor: SensorConfig,
+    time_s: float,
+    ego: EgoState,
+    neighbours: Neighbours,
+    *,
+    with_occlusion: bool = True,
+) -> Clip:
     """The current frame as a one-frame clip: what closed-loop perception sees now.
 
     Any simulator that gives the ego's state and its neighbours in a global frame (SUMO,
-    highway-env) yields the same clip fields as a recorded clip.
+    highway-env) yields the same clip fields as a recorded clip. Occlusion (ray casting,
+    the costly part) is only needed where a detector emulator runs; without it,
+    ``box_occlusion`` is 0.
     """
     return _assemble(
         sensor,
@@ -169,11 +178,18 @@ def snapshot(sensor: SensorConfig, time_s: float, ego: EgoState, neighbours: Nei
         [neighbours],
         np.zeros(0),
         np.zeros(2),
+        with_occlusion=with_occlusion,
     )
 
 
 def _assemble(
-    sensor: SensorConfig, ego: NDArray, raw: list, density: NDArray, battery: NDArray
+    sensor: SensorConfig,
+    ego: NDArray,
+    raw: list,
+    density: NDArray,
+    battery: NDArray,
+    *,
+    with_occlusion: bool = True,
 ) -> Clip:
     counts = np.array([len(n.track) for n in raw])
     frame_of = np.repeat(np.arange(len(raw)), counts)
@@ -211,7 +227,10 @@ def _assemble(
         distance[keep],
     )
     size_lwh = cat["size_lwh"][keep]
-    hidden = _occlusion(frame_of, len(raw), centre, yaw, size_lwh, sensor)
+    if with_occlusion:
+        hidden = _occlusion(frame_of, len(raw), centre, yaw, size_lwh, sensor)
+    else:
+        hidden = np.zeros(len(frame_of))
     starts = np.zeros(len(raw) + 1, dtype=np.int64)
     np.cumsum(np.bincount(frame_of, minlength=len(raw)), out=starts[1:])
     return Clip(

@@ -107,7 +107,10 @@ def preflight(arguments: list[str], files: list[Path]) -> None:
     libsumo runs SUMO inside this process, where a bad input can crash or hang it; the binary
     fails cleanly with SUMO's own message, which this raises as a SumoStartError.
     """
-    key = tuple(arguments) + tuple(f"{p}:{p.stat().st_mtime_ns}" for p in files if p.exists())
+    # keyed by content: a simulation writes its additional file into a fresh temporary
+    # folder each start, and the same inputs need no second check
+    contents = {str(p): hashlib.sha256(p.read_bytes()).hexdigest() for p in files if p.exists()}
+    key = tuple(contents.get(a, a) for a in arguments)
     if key in _checked:
         return
     for path in files:

@@ -227,6 +227,10 @@ class HighwaySimulation:
             self.step()
         self._window.measured.clear()  # the clip's density is measured from its first frame
         self.time_s = 0.0
+        if self.ego_control == "policy":
+            # SUMO drives the ego safely while traffic settles; from t = 0 the policy alone
+            # decides its speed (no safety checks: its collisions are its own)
+            sumo.vehicle.setSpeedMode(EGO_ID, 0)
         self._subscribe()
 
     def _create_driver_types(self) -> None:
@@ -324,8 +328,7 @@ class HighwaySimulation:
             raise SumoStartError("SUMO could not insert the ego vehicle")
         self._drop_pending()
         if self.ego_control == "policy":
-            sumo.vehicle.setSpeedMode(EGO_ID, 0)  # the policy alone decides the speed
-            sumo.vehicle.setLaneChangeMode(EGO_ID, 0)
+            sumo.vehicle.setLaneChangeMode(EGO_ID, 0)  # the ego keeps its lane until driven
 
     def _subscribe(self) -> None:
         from libsumo import constants as tc
@@ -461,12 +464,19 @@ class HighwaySimulation:
         if self._steps % self._control_every == 0:
             self._maintain_window()
 
-    def apply_ego_control(self, accel_mps2: float, lateral_speed_mps: float = 0.0) -> None:
-        """Policy mode: the ego's acceleration and lateral speed for the next step.
+    def apply_ego_control(
+        self,
+        accel_mps2: float,
+        lateral_speed_mps: float = 0.0,
+        *,
+        lateral_target_m: float | None = None,
+    ) -> None:
+        """Policy mode: the ego's acceleration and lateral motion for the next step.
 
         The lateral command moves a persistent lateral target (metres from the centre of lane
-        0, kept on the road); SUMO's sublane model moves the ego towards it at up to its
-        maxSpeedLat, so small per-step commands add up instead of being lost.
+        0, kept on the road), or ``lateral_target_m`` sets it; SUMO's sublane model moves the
+        ego towards it at up to its maxSpeedLat, so small per-step commands add up instead
+        of being lost.
         """
         if self.ego_control != "policy":
             raise RuntimeError("apply_ego_control needs ego_control='policy'")
@@ -477,7 +487,9 @@ class HighwaySimulation:
         current = sumo.vehicle.getLaneIndex(EGO_ID) * width + sumo.vehicle.getLateralLanePosition(
             EGO_ID
         )
-        if self._lateral_target is None:
+        if lateral_target_m is not None:
+            self._lateral_target = float(lateral_target_m)
+        elif self._lateral_target is None:
             self._lateral_target = current
         self._lateral_target = float(
             np.clip(

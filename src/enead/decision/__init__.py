@@ -1,0 +1,24 @@
+"""Robust decision: the parameterized-action driving environment and the P-DQN family.
+
+Registered gymnasium ids: ``enead/Driving-v0`` (SUMO backend) and ``enead/DrivingHighway-v0``
+(highway-env backend); keyword arguments go to :class:`enead.decision.env.DrivingEnv`.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+
+ENV_IDS = {"sumo": "enead/Driving-v0", "highway": "enead/DrivingHighway-v0"}
+
+
+def _register() -> None:
+    for backend, env_id in ENV_IDS.items():
+        if env_id not in gym.registry:
+            gym.register(
+                env_id,
+                entry_point="enead.decision.env:DrivingEnv",
+                kwargs={"settings": {"backend": backend}},
+            )
+
+
+_register()

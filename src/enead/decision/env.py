@@ -1,0 +1,458 @@
+"""The parameterized-action driving environment (gymnasium API), on SUMO or highway-env.
+
+Action: ``Dict(lane=Discrete(3), params=Box(-1, 1, (3, 2)))``: lane decision 0 = change
+left, 1 = keep, 2 = change right; ``params[k]`` = (steering, velocity change) for decision
+k. Steering offsets the lateral target from the target lane's centre by up to
+``steer_offset_m``; the velocity change is an acceleration of up to ``accel_scale_mps2``
+held over the decision period. A lane change is allowed when the target lane exists and the
+ego has settled in its current target (``action_mask``; a masked choice is executed as keep
+and reported in ``info["masked_action"]``).
+
+Observation: ``Dict(observation=Box(24), action_mask=MultiBinary(3))``; the layout is in
+enead.decision.observation. By default the six surrounding vehicles come from the perception
+emulators running a configuration at 20 Hz (key frames, interpolated skipped frames,
+detector errors, misses, ghosts; every number emulated); ``perception.mode=ground_truth``
+switches to the simulator's truth. Reward and metrics always use the truth.
+
+Per step ``info`` holds ``rewards`` (each term), ``executed_params`` (the parameters as
+executed: the chosen slot holds the measured steering and acceleration, the other slots the
+policy's), ``masked_action``, ``ttc_s`` and, on the last step of an episode, ``episode``
+(its metrics, enead.decision.metrics).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from enead.config.schemas import spec
+from enead.decision.metrics import EpisodeMetrics
+from enead.decision.observation import (
+    OBSERVATION_SIZE,
+    front_ttc_s,
+    observation_vector,
+    surroundings,
+)
+from enead.decision.reward import RewardSettings, reward_terms, total
+from enead.perception.configuration import Configuration
+from enead.perception.emulator import ground_truth
+from enead.perception.nds import Boxes
+from enead.utils.run import stream_seed
+from enead.world.clip import snapshot
+from enead.world.scenario import ScenarioSetSettings, ScenarioSpec, draw_scenarios
+
+log = logging.getLogger(__name__)
+
+BACKENDS = ("sumo", "highway")
+LANE_DECISIONS = ("left", "keep", "right")
+LEFT, KEEP, RIGHT = range(3)
+PERCEPTION_MODES = ("emulated", "ground_truth")
+
+
+@dataclass
+class PerceptionSettings:
+    mode: str = spec("emulated", help="what the policy sees", choices=list(PERCEPTION_MODES))
+    configurations: list[dict[str, Any]] = spec(
+        [
+            {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
+            {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
+            {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"},
+        ],
+        help="perception configurations; each episode draws one (test routes cycle through "
+        "them). Default: EneAD's per-level configurations at A6 (docs/tuning.md)",
+    )
+    score_threshold: float = spec(
+        0.3, help="detections scoring below this are dropped", min=0.0, max=1.0
+    )
+
+    def __post_init__(self) -> None:
+        if not self.configurations:
+            raise ValueError("perception.configurations is empty: give at least one")
+
+
+@dataclass
+class EnvSettings:
+    backend: str = spec("sumo", help="simulator", choices=list(BACKENDS))
+    decision_period_s: float = spec(
+        0.05,
+        help="one action per this: one 20 Hz frame (AUTO's interval: 0.1 s)",
+        unit="s",
+        exclusive_min=0.0,
+        max=2.0,
+    )
+    routes: ScenarioSetSettings = spec(
+        ScenarioSetSettings(count=55, duration_s=40.0),
+        help="the routes (weather x density), split train/test 4:1 (paper: 55 routes)",
+    )
+    route_seed: int = spec(0, help="seed the routes are drawn from (fixed test routes)", min=0)
+    perception: PerceptionSettings = spec(PerceptionSettings(), help="what the policy sees")
+    accel_scale_mps2: float = spec(
+        3.0, help="acceleration at params = +-1", unit="m/s^2", exclusive_min=0.0, max=10.0
+    )
+    steer_offset_m: float = spec(
+        0.5, help="lateral offset from the target lane centre at steering = +-1", unit="m", min=0
+    )
+    settle_m: float = spec(
+        0.4, help="a new lane change needs the ego this close to its target", unit="m", min=0
+    )
+    hard_brake_mps2: float = spec(
+        2.0, help="braking harder than this opens an impact window", unit="m/s^2", min=0.0
+    )
+    impact_window_s: float = spec(
+        2.0, help="how long the rear vehicle is watched after an event", unit="s", min=0.0
+    )
+    reward: RewardSettings = spec(RewardSettings(), help="the hybrid reward")
+    sublane_m: float | None = spec(
+        None,
+        help="SUMO's sublane resolution for the policy-driven ego; null = one sublane per "
+        "lane (lateral motion stays continuous; 1.8x faster than 0.4 m)",
+        unit="m",
+        exclusive_min=0.0,
+    )
+
+
+@dataclass
+class _Episode:
+    route: ScenarioSpec
+    configuration: Configuration | None
+    target_lane: int
+    accel_mps2: float = 0.0
+    lateral_m: float = 0.0
+    lane: int = 0
+    steps: int = 0
+    impact_until_s: float = -math.inf
+    track_speed: dict[int, float] = field(default_factory=dict)
+    metrics: EpisodeMetrics | None = None
+
+
+class DrivingEnv(gym.Env):
+    """Highway driving with parameterized actions; see the module docstring."""
+
+    metadata = {"render_modes": []}
+
+    def __init__(
+        self,
+        settings: EnvSettings | dict | None = None,
+        *,
+        split: str = "train",
+        world=None,
+        energy=None,
+        zoo=None,
+        device=None,
+        cache_dir: str | Path | None = None,
+        predictor=None,
+    ) -> None:
+        from enead.config import validate_node
+
+        if not isinstance(settings, EnvSettings):
+            settings = validate_node(settings or {}, EnvSettings, "env")
+        if split not in ("train", "test"):
+            raise ValueError(f"split {split!r}: 'train' or 'test'")
+        if None in (world, energy, zoo, device, cache_dir):  # gym.make(...) with defaults
+            from enead.config import compose_groups
+
+            cfg, shared = compose_groups("world", "energy", "perception", "device")
+            world, energy = world or shared["world"], energy or shared["energy"]
+            zoo, device = zoo or shared["perception"], device or shared["device"]
+            cache_dir = cache_dir or cfg.paths.cache_dir
+        self.settings, self.split = settings, split
+        self.world, self.energy, self.zoo, self.device = world, energy, zoo, device
+        self.predictor = predictor
+        self.configurations = [
+            Configuration.from_knobs(dict(c), zoo) for c in settings.perception.configurations
+        ]
+        all_routes = draw_scenarios(world, settings.routes, settings.route_seed)
+        self.routes = [r for r in all_routes if r.split == split]
+        if not self.routes:
+            raise ValueError(
+                f"no {split} routes: routes.count = {settings.routes.count} with "
+                f"test_fraction {settings.routes.test_fraction}"
+            )
+        self.frames_per_step = max(1, round(settings.decision_period_s / world.step_s))
+        self.period_s = self.frames_per_step * world.step_s
+        self.backend = _make_backend(
+            settings.backend,
+            dataclasses.replace(
+                world, lateral_resolution_m=settings.sublane_m or world.road.lane_width_m
+            ),
+            energy,
+            Path(cache_dir),
+        )
+        self.lane_width_m = world.road.lane_width_m
+        self.observation_space = spaces.Dict(
+            {
+                "observation": spaces.Box(-5.0, 5.0, (OBSERVATION_SIZE,), np.float32),
+                "action_mask": spaces.MultiBinary(len(LANE_DECISIONS)),
+            }
+        )
+        self.action_space = spaces.Dict(
+            {
+                "lane": spaces.Discrete(len(LANE_DECISIONS)),
+                "params": spaces.Box(-1.0, 1.0, (len(LANE_DECISIONS), 2), np.float32),
+            }
+        )
+        self._episode: _Episode | None = None
+        self._next_route = 0
+        self.last_episode: dict[str, Any] | None = None
+
+    # -- episode ----------------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if "route" in options:
+            index = int(options["route"])
+            if not 0 <= index < len(self.routes):
+                raise ValueError(
+                    f"route {index}: the {self.split} split has routes 0..{len(self.routes) - 1}"
+                )
+        elif self.split == "test":
+            index, self._next_route = self._next_route, (self._next_route + 1) % len(self.routes)
+        else:
+            index = int(self.np_random.integers(len(self.routes)))
+        route = self.routes[index]
+        configuration = None
+        if self.settings.perception.mode == "emulated":
+            pick = (
+                index % len(self.configurations)
+                if self.split == "test"
+                else int(self.np_random.integers(len(self.configurations)))
+            )
+            configuration = self.configurations[pick]
+        self.backend.start(route)
+        ego = self.backend.ego()
+        self._episode = _Episode(route, configuration, target_lane=ego.lane, lane=ego.lane)
+        self._episode.accel_mps2 = ego.accel_mps2
+        self._episode.lateral_m = self._lateral(ego)
+        self._episode.metrics = EpisodeMetrics(route, configuration)
+        self._stream = None
+        if configuration is not None:
+            from enead.perception.stream import PerceptionStream
+
+            rng = np.random.default_rng(
+                stream_seed(
+                    route.seed, "decision", "perception", int(self.np_random.integers(2**31))
+                )
+            )
+            self._stream = PerceptionStream(
+                self.zoo,
+                configuration,
+                route.condition,
+                route.severity,
+                self.device,
+                rng,
+                self.world.step_s,
+                self.predictor,
+            )
+        frame = self._frame()
+        perceived = self._perceive(frame)
+        observation = self._observation(ego, perceived, lateral_speed=0.0)
+        return observation, {"route": index, "configuration": _describe(configuration)}
+
+    def _lateral(self, ego) -> float:
+        """The ego's lateral position from the centre of lane 0."""
+        return ego.lane * self.lane_width_m + ego.lateral_offset_m
+
+    def _frame(self):
+        """This frame's ground truth, fed to perception; occlusion only where a detector runs."""
+        frame = snapshot(
+            self.world.sensor,
+            self.backend.time_s,
+            self.backend.ego(),
+            self.backend.neighbours(),
+            with_occlusion=self._stream is not None and self._stream.detects_next,
+        )
+        if self._stream is not None:
+            self._stream.advance(frame)
+        return frame
+
+    def _perceive(self, frame) -> Boxes:
+        """What the policy sees of the last frame (the truth: every vehicle in range)."""
+        if self._stream is None:
+            return ground_truth(frame)
+        boxes = self._stream.current()
+        return boxes.select(boxes.score >= self.settings.perception.score_threshold)
+
+    def action_mask(self, ego=None) -> np.ndarray:
+        """Allowed lane decisions now: [left, keep, right]."""
+        episode = self._episode
+        ego = ego or self.backend.ego()
+        settled = abs(self._lateral(ego) - episode.target_lane * self.lane_width_m) < (
+            self.settings.settle_m
+        )
+        lanes = episode.route.lanes
+        return np.array(
+            [
+                settled and episode.target_lane + 1 < lanes,
+                True,
+                settled and episode.target_lane > 0,
+            ],
+            dtype=np.int8,
+        )
+
+    def _observation(self, ego, perceived: Boxes, lateral_speed: float) -> dict[str, np.ndarray]:
+        route = self._episode.route
+        slots = surroundings(
+            perceived.translation[:, :2],
+            perceived.size_wlh[:, 1],
+            perceived.velocity[:, 0],
+            ego.speed_mps,
+            self.backend.ego_size_lwh[0],
+            ego.lateral_offset_m,
+            self.lane_width_m,
+        )
+        vector = observation_vector(
+            slots,
+            ego.speed_mps,
+            ego.accel_mps2,
+            ego.lateral_offset_m,
+            lateral_speed,
+            route.speed_limit_mps,
+            ego.lane,
+            route.lanes,
+            self.lane_width_m,
+            self.world.sensor.range_m,
+        )
+        return {"observation": vector, "action_mask": self.action_mask(ego)}
+
+    # -- step -------------------------------------------------------------------------------
+    def step(self, action: dict[str, Any]):
+        if self._episode is None:
+            raise RuntimeError("call reset() before step()")
+        episode, settings = self._episode, self.settings
+        choice = int(np.asarray(action["lane"]).reshape(()))
+        params = np.clip(np.asarray(action["params"], dtype=np.float32).reshape(3, 2), -1, 1)
+        if not np.all(np.isfinite(params)):
+            raise ValueError(f"action params are not finite: {params.tolist()}")
+        if choice not in (LEFT, KEEP, RIGHT):
+            raise ValueError(f"action lane = {choice}: allowed 0 (left), 1 (keep), 2 (right)")
+        masked = not self.action_mask()[choice]
+        if masked:
+            choice = KEEP
+        if choice == LEFT:
+            episode.target_lane += 1
+        elif choice == RIGHT:
+            episode.target_lane -= 1
+        steer, accel_command = (float(v) for v in params[choice])
+        target_m = episode.target_lane * self.lane_width_m + steer * settings.steer_offset_m
+        accel = accel_command * settings.accel_scale_mps2
+
+        speed_before = self.backend.ego().speed_mps
+        collided = False
+        for _ in range(self.frames_per_step):
+            self.backend.control(accel, target_m)
+            self.backend.step()
+            frame = self._frame()
+            collided = collided or self.backend.collided()
+        perceived = self._perceive(frame)
+        ego = self.backend.ego()
+        lateral = self._lateral(ego)
+        lateral_speed = (lateral - episode.lateral_m) / self.period_s
+        accel_executed = (ego.speed_mps - speed_before) / self.period_s
+        executed = params.copy()
+        executed[choice] = [
+            np.clip(
+                (lateral - episode.target_lane * self.lane_width_m)
+                / max(settings.steer_offset_m, 1e-6),
+                -1,
+                1,
+            ),
+            np.clip(accel_executed / settings.accel_scale_mps2, -1, 1),
+        ]
+        jerk = (accel_executed - episode.accel_mps2) / self.period_s
+
+        # the truth: TTC, the rear vehicle and its deceleration
+        truth_xy = frame.box_center[:, :2].astype(float)
+        length, width = frame.box_size_wlh[:, 1], frame.box_size_wlh[:, 0]
+        velocity_x = frame.box_velocity[:, 0].astype(float)
+        ego_length, ego_width = self.backend.ego_size_lwh[:2]
+        ttc = front_ttc_s(truth_xy, length, width, velocity_x, ego.speed_mps, ego_length, ego_width)
+        if ego.lane != episode.lane or accel_executed < -settings.hard_brake_mps2:
+            episode.impact_until_s = self.backend.time_s + settings.impact_window_s
+        impact_window = self.backend.time_s <= episode.impact_until_s
+        truth = surroundings(
+            truth_xy,
+            length,
+            velocity_x,
+            ego.speed_mps,
+            ego_length,
+            ego.lateral_offset_m,
+            self.lane_width_m,
+        )
+        rear = truth.index[3]  # own_rear
+        rear_decel = math.nan
+        speeds = dict(zip(frame.box_track.tolist(), velocity_x.tolist(), strict=True))
+        if rear >= 0:
+            track = int(frame.box_track[rear])
+            if track in episode.track_speed:
+                rear_decel = -(velocity_x[rear] - episode.track_speed[track]) / self.period_s
+        episode.track_speed = speeds
+        terms = reward_terms(
+            settings.reward,
+            ttc_s=ttc,
+            speed_mps=ego.speed_mps,
+            limit_mps=episode.route.speed_limit_mps,
+            jerk_mps3=jerk,
+            rear_decel_mps2=0.0 if math.isnan(rear_decel) else rear_decel,
+            impact_window=impact_window,
+            lane_centre_offset_m=ego.lateral_offset_m,
+            lane_width_m=self.lane_width_m,
+            collided=collided,
+        )
+        reward = total(settings.reward, terms)
+        episode.steps += 1
+        episode.accel_mps2, episode.lateral_m, episode.lane = accel_executed, lateral, ego.lane
+        terminated = collided
+        truncated = episode.steps * self.period_s >= episode.route.duration_s - 1e-9
+        episode.metrics.add(
+            ttc_s=ttc,
+            ttc_threshold_s=settings.reward.ttc_threshold_s,
+            speed_mps=ego.speed_mps,
+            jerk_mps3=jerk,
+            rear_decel_mps2=rear_decel if impact_window else math.nan,
+            distance_m=ego.speed_mps * self.period_s,
+            collided=collided,
+            lane_change=ego.lane != episode.metrics.last_lane,
+            lane=ego.lane,
+        )
+        observation = self._observation(ego, perceived, lateral_speed)
+        info = {
+            "rewards": terms,
+            "executed_params": executed.astype(np.float32),
+            "masked_action": masked,
+            "ttc_s": ttc,
+        }
+        if terminated or truncated:
+            self.last_episode = episode.metrics.finish(
+                self.backend.energy_wh() if hasattr(self.backend, "energy_wh") else None,
+                self._stream.flops if self._stream is not None else 0.0,
+                self.device,
+            )
+            info["episode"] = self.last_episode
+        return observation, reward, terminated, truncated, info
+
+    def close(self) -> None:
+        self.backend.close()
+
+
+def _describe(configuration: Configuration | None) -> dict[str, Any] | None:
+    return asdict(configuration) if configuration is not None else None
+
+
+def _make_backend(name: str, world, energy, cache_dir: Path):
+    if name == "sumo":
+        from enead.decision.backends.sumo import SumoBackend
+
+        return SumoBackend(world, energy, cache_dir)
+    if name == "highway":
+        from enead.decision.backends.highway import HighwayBackend
+
+        return HighwayBackend(world, energy, cache_dir)
+    raise ValueError(f"unknown backend {name!r}; choose one of {list(BACKENDS)}")

@@ -1,0 +1,128 @@
+"""Driving metrics per episode, aggregated overall and per density band (the paper's RL table).
+
+- TTC-R: share of decision steps with a time to collision below G = 4 s (percent);
+- VEL: mean speed (m/s);
+- AC: mean absolute acceleration change per second, |jerk| (m/s^3);
+- DEC: mean deceleration of the rear vehicle during the impact windows that follow the
+  ego's lane changes and hard braking (m/s^2; 0 when there was none);
+- collisions: episodes that ended in a collision;
+- Ene-D: net driving energy over distance (kWh/100 km; SUMO's battery device on ``sumo``,
+  the foundation's model on ``highway``); Ene-P: perception energy over distance
+  (kWh/100 km, emulated FLOPs / eta); distance (km).
+
+Aggregates pool the steps of all episodes (a long episode weighs more), and energy is total
+energy over total distance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict
+from typing import Any
+
+from enead.energy.driving import kwh_per_100km
+from enead.energy.perception import ene_p_kwh_per_100km
+from enead.world.config import DENSITY_BANDS
+
+METRICS = ("ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p", "distance_km")
+
+
+class EpisodeMetrics:
+    """Accumulates one episode's steps."""
+
+    def __init__(self, route, configuration) -> None:
+        self.route, self.configuration = route, configuration
+        self.steps = self.unsafe_steps = 0
+        self.speed_sum = self.abs_jerk_sum = self.distance_m = 0.0
+        self.dec_sum, self.dec_steps = 0.0, 0
+        self.collided = False
+        self.lane_changes = 0
+        self.last_lane: int | None = None
+
+    def add(
+        self,
+        *,
+        ttc_s: float,
+        ttc_threshold_s: float,
+        speed_mps: float,
+        jerk_mps3: float,
+        rear_decel_mps2: float,
+        distance_m: float,
+        collided: bool,
+        lane_change: bool,
+        lane: int,
+    ) -> None:
+        self.steps += 1
+        self.unsafe_steps += int(0.0 <= ttc_s < ttc_threshold_s)
+        self.speed_sum += speed_mps
+        self.abs_jerk_sum += abs(jerk_mps3)
+        self.distance_m += distance_m
+        if not math.isnan(rear_decel_mps2):
+            self.dec_sum += max(0.0, rear_decel_mps2)
+            self.dec_steps += 1
+        self.collided = self.collided or collided
+        if self.last_lane is not None and lane_change:
+            self.lane_changes += 1
+        self.last_lane = lane
+
+    def finish(self, energy_wh: float | None, perception_flops: float, device) -> dict[str, Any]:
+        raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
+        route = self.route
+        return {
+            "route": route.index,
+            "band": route.density_band,
+            "condition": route.condition,
+            "severity": route.severity,
+            "density_veh_per_km_lane": route.density_veh_per_km_lane,
+            "lanes": route.lanes,
+            "configuration": asdict(self.configuration) if self.configuration else None,
+            "lane_changes": self.lane_changes,
+            "device": device.name,
+            **raw,
+            **summarise([raw], device),
+        }
+
+    def _raw(self, distance_km, energy_wh, perception_flops) -> dict[str, Any]:
+        return {
+            "steps": self.steps,
+            "unsafe_steps": self.unsafe_steps,
+            "speed_sum": self.speed_sum,
+            "abs_jerk_sum": self.abs_jerk_sum,
+            "dec_sum": self.dec_sum,
+            "dec_steps": self.dec_steps,
+            "collided": self.collided,
+            "distance_km": distance_km,
+            "energy_wh": energy_wh,
+            "perception_flops": perception_flops,
+        }
+
+
+def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
+    """The metrics of a set of episodes (pooled steps; energy over total distance)."""
+    steps = sum(e["steps"] for e in episodes)
+    distance = sum(e["distance_km"] for e in episodes)
+    energies = [e["energy_wh"] for e in episodes]
+    energy = None if any(v is None for v in energies) else sum(energies)
+    flops = sum(e["perception_flops"] for e in episodes)
+    dec_steps = sum(e["dec_steps"] for e in episodes)
+    return {
+        "episodes": len(episodes),
+        "ttc_r": 100.0 * sum(e["unsafe_steps"] for e in episodes) / steps if steps else math.nan,
+        "vel": sum(e["speed_sum"] for e in episodes) / steps if steps else math.nan,
+        "ac": sum(e["abs_jerk_sum"] for e in episodes) / steps if steps else math.nan,
+        "dec": sum(e["dec_sum"] for e in episodes) / dec_steps if dec_steps else 0.0,
+        "collisions": sum(int(e["collided"]) for e in episodes),
+        "ene_d": kwh_per_100km(energy, distance) if energy is not None and distance else math.nan,
+        "ene_p": ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan,
+        "distance_km": distance,
+    }
+
+
+def aggregate(episodes: list[dict[str, Any]], device) -> dict[str, Any]:
+    """{"overall": metrics, "bands": {band: metrics}} over finished episodes."""
+    bands = {
+        band: summarise([e for e in episodes if e["band"] == band], device)
+        for band in DENSITY_BANDS
+        if any(e["band"] == band for e in episodes)
+    }
+    return {"overall": summarise(episodes, device), "bands": bands}
