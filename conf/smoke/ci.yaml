@@ -33,3 +33,13 @@ ci_sizes:
   tune:                 # 8 clips of 4 s, 2 levels (the sweeper's own CI sizes: hydra.sweeper.ci)
     dataset: {count: 8, duration_s: 4.0}
     levels: 2
+  decision:             # 10 routes of 8 s, 600 steps of training, 2 test routes
+    env:
+      routes: {count: 10, duration_s: 8.0}
+    training:
+      total_frames: 600
+      frames_per_batch: 50
+      warmup_frames: 200
+      learn_start: 200
+      updates_per_frame: 0.5
+    eval_workers: 1

@@ -137,6 +137,7 @@ class DrivingEnv(gym.Env):
     """Highway driving with parameterized actions; see the module docstring."""
 
     metadata = {"render_modes": []}
+    reports_executed_params = True  # info["executed_params"]: a_{t+1} for EneAD's target
 
     def __init__(
         self,

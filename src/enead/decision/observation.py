@@ -8,8 +8,8 @@ lane. Per slot: the bumper-to-bumper gap over the sensor range (+ ahead, - behin
 vehicle is +1 ahead, -1 behind), the speed relative to the ego over 10 m/s (0 when missing)
 and the vehicle's lateral offset from the ego's lane centre over the lane width (the slot's
 lane, -1/0/+1, when missing). Ego: speed over the limit, acceleration over 3 m/s^2, lateral
-offset from its lane centre over half a lane, lateral speed over 2 m/s, and
-whether a lane exists on the left and on the right.
+offset from its lane centre over half a lane, lateral speed over 2 m/s, whether a lane
+exists on the left and on the right, and the speed limit over 30 m/s.
 """
 
 from __future__ import annotations
@@ -22,8 +22,17 @@ from numpy.typing import NDArray
 SLOTS = ("left_front", "left_rear", "own_front", "own_rear", "right_front", "right_rear")
 SLOT_LANE = (1, 1, 0, 0, -1, -1)  # lanes relative to the ego's, + = left
 SLOT_AHEAD = (True, False, True, False, True, False)
-EGO_FEATURES = ("speed", "accel", "lateral_offset", "lateral_speed", "left_lane", "right_lane")
+EGO_FEATURES = (
+    "speed",
+    "accel",
+    "lateral_offset",
+    "lateral_speed",
+    "left_lane",
+    "right_lane",
+    "speed_limit",
+)
 LATERAL_SPEED_SCALE_MPS = 2.0
+SPEED_LIMIT_SCALE_MPS = 30.0
 VEHICLE_FEATURES = ("gap", "relative_speed", "lateral")
 OBSERVATION_SIZE = len(EGO_FEATURES) + len(SLOTS) * len(VEHICLE_FEATURES)
 RELATIVE_SPEED_SCALE_MPS = 10.0
@@ -96,6 +105,7 @@ def observation_vector(
         ego_lateral_speed_mps / LATERAL_SPEED_SCALE_MPS,
         float(lane + 1 < lanes),
         float(lane > 0),
+        speed_limit_mps / SPEED_LIMIT_SCALE_MPS,
     ]
     gap = np.clip(slots.gap_m / range_m, -1.0, 1.0)
     vehicles = np.column_stack(

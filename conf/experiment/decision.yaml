@@ -1,0 +1,24 @@
+# @package _global_
+# Robust decision: train an agent on the train routes with perturbed perception, evaluate
+# it on the test routes:
+#   python -m enead.train +experiment=decision agent=enead|pdqn|rpdqn|pddpg|rule
+defaults:
+  - /agent: enead
+
+task_name: decision_${decision.agent.name}
+task: enead.decision.experiment
+sweep_metrics: [test.overall.ttc_r, test.overall.vel, test.overall.ac, test.overall.dec]
+
+decision:
+  env:
+    backend: sumo
+    routes: {count: 55, duration_s: 40.0}   # the paper's 55 routes, 4:1 train/test
+    perception:
+      mode: emulated
+  training:
+    total_frames: 60000
+    frames_per_batch: 100
+    updates_per_frame: 0.5
+    warmup_frames: 5000
+    learn_start: 1000
+  eval_workers: 2

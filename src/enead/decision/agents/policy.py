@@ -1,0 +1,120 @@
+"""Acting: greedy choices, exploration, and the rule-based driver, as torchrl policies.
+
+A policy reads ``observation`` and ``action_mask`` and writes ``lane`` and ``params`` (the
+Dict action's keys under torchrl's GymWrapper). Under torchrl's DETERMINISTIC exploration
+type (evaluation) it acts greedily; otherwise (collection) it explores: epsilon-greedy on the
+lane choice among the allowed ones, Gaussian noise on the parameters, both annealed
+linearly over ``anneal_frames`` frames.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torchrl.envs.utils import ExplorationType, exploration_type
+
+from enead.config.schemas import spec
+from enead.decision.agents.losses import MASKED_Q
+
+
+@dataclass
+class ExplorationSettings:
+    epsilon_start: float = spec(1.0, help="lane-choice epsilon at the start", min=0.0, max=1.0)
+    epsilon_end: float = spec(0.05, help="lane-choice epsilon after annealing", min=0.0, max=1.0)
+    noise_start: list[float] = spec(
+        [0.3, 0.5], help="parameter noise std at the start (steering, velocity)", min=0.0
+    )
+    noise_end: list[float] = spec([0.05, 0.1], help="parameter noise std after annealing", min=0)
+    anneal_frames: int = spec(100_000, help="frames over which both anneal", min=1)
+
+
+def _random_allowed(mask: torch.Tensor) -> torch.Tensor:
+    """A uniformly drawn allowed choice per row of ``mask`` (..., K)."""
+    weights = mask.float() + 1e-12
+    flat = weights.reshape(-1, weights.shape[-1])
+    return torch.multinomial(flat, 1).reshape(mask.shape[:-1])
+
+
+def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    return q.masked_fill(~mask.bool(), MASKED_Q).argmax(-1)
+
+
+class _Exploring(nn.Module):
+    def __init__(self, exploration: ExplorationSettings, params: int) -> None:
+        super().__init__()
+        self.exploration = exploration
+        self.register_buffer("frames", torch.zeros((), dtype=torch.long))
+        if len(exploration.noise_start) != params or len(exploration.noise_end) != params:
+            raise ValueError(
+                f"exploration noise needs one std per parameter ({params}), got "
+                f"{exploration.noise_start} and {exploration.noise_end}"
+            )
+
+    def progress(self) -> float:
+        return min(1.0, float(self.frames) / self.exploration.anneal_frames)
+
+    def epsilon(self) -> float:
+        e, p = self.exploration, self.progress()
+        return e.epsilon_start + p * (e.epsilon_end - e.epsilon_start)
+
+    def noise_std(self) -> torch.Tensor:
+        e, p = self.exploration, self.progress()
+        start, end = torch.tensor(e.noise_start), torch.tensor(e.noise_end)
+        return start + p * (end - start)
+
+    @staticmethod
+    def exploring() -> bool:
+        return exploration_type() not in (ExplorationType.DETERMINISTIC, ExplorationType.MODE)
+
+    def explore(
+        self, lane: torch.Tensor, params: torch.Tensor, mask: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        if not self.exploring():
+            return lane, params
+        random = torch.rand(lane.shape) < self.epsilon()
+        lane = torch.where(random, _random_allowed(mask), lane)
+        params = (params + torch.randn_like(params) * self.noise_std()).clamp(-1.0, 1.0)
+        return lane, params
+
+
+class PDQNPolicy(_Exploring):
+    """k* = argmax_k Q(s, k, x(s)) over the allowed k; parameters x(s) (K x P)."""
+
+    def __init__(self, actor, critic, choices, params, exploration) -> None:
+        super().__init__(exploration, params)
+        self.actor, self.critic, self.choices, self.params = actor, critic, choices, params
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        x = self.actor(observation)
+        lane = masked_argmax(self.critic(observation, x), action_mask)
+        params = x.unflatten(-1, (self.choices, self.params))
+        return self.explore(lane, params, action_mask)
+
+
+class PDDPGPolicy(_Exploring):
+    """The collapsed action [scores, params]; k* = argmax of the allowed scores.
+
+    It explores on the collapsed action itself, so the stored action is the executed one:
+    with probability epsilon a uniform random action, otherwise Gaussian noise (the
+    steering std on the scores).
+    """
+
+    def __init__(self, actor, choices, params, exploration) -> None:
+        super().__init__(exploration, params)
+        self.actor, self.choices, self.params = actor, choices, params
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        action = self.actor(observation)
+        if self.exploring():
+            std = self.noise_std()
+            per_output = torch.cat([std[:1].expand(self.choices), std.repeat(self.choices)])
+            noisy = (action + torch.randn_like(action) * per_output).clamp(-1.0, 1.0)
+            random = torch.rand(action.shape[:-1] + (1,)) < self.epsilon()
+            action = torch.where(random, torch.rand_like(action) * 2.0 - 1.0, noisy)
+        scores, flat = action[..., : self.choices], action[..., self.choices :]
+        lane = masked_argmax(scores, action_mask)
+        return lane, flat.unflatten(-1, (self.choices, self.params)), action

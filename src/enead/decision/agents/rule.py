@@ -1,0 +1,110 @@
+"""The rule-based driver: IDM car following with MOBIL lane changes, on the observation.
+
+It reads the same perceived observation as the learning agents (so it drives on perturbed
+states too), serves as the warm-up driver that fills the replay buffer first, and is
+reported as a baseline. IDM (Treiber et al. 2000): a = a_max (1 - (v / v0)^4 - (s* / s)^2),
+s* = s0 + v T + v dv / (2 sqrt(a_max b)). MOBIL (Kesting et al. 2007): change lanes when
+the ego's gain plus politeness times the new follower's change beats a threshold, and the
+new follower would not have to brake harder than ``safe_decel_mps2``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from enead.config.schemas import spec
+from enead.decision.observation import (
+    EGO_FEATURES,
+    RELATIVE_SPEED_SCALE_MPS,
+    SLOTS,
+    SPEED_LIMIT_SCALE_MPS,
+    VEHICLE_FEATURES,
+)
+from enead.world.sim import EGO_SIZE_M
+
+
+@dataclass
+class RuleSettings:
+    time_headway_s: float = spec(1.5, help="IDM T", unit="s", exclusive_min=0.0)
+    min_gap_m: float = spec(2.0, help="IDM s0", unit="m", min=0.0)
+    max_accel_mps2: float = spec(1.5, help="IDM a", unit="m/s^2", exclusive_min=0.0)
+    comfort_decel_mps2: float = spec(2.0, help="IDM b", unit="m/s^2", exclusive_min=0.0)
+    politeness: float = spec(0.3, help="MOBIL p", min=0.0, max=1.0)
+    threshold_mps2: float = spec(0.2, help="MOBIL a_th", unit="m/s^2", min=0.0)
+    keep_right_mps2: float = spec(0.1, help="MOBIL bias towards the right lane", min=0.0)
+    safe_decel_mps2: float = spec(4.0, help="MOBIL b_safe", unit="m/s^2", exclusive_min=0.0)
+
+
+class RuleDriver(nn.Module):
+    """IDM + MOBIL as a policy: (observation, action_mask) -> (lane, params)."""
+
+    def __init__(
+        self, settings: RuleSettings, range_m: float, accel_scale_mps2: float, params: int = 2
+    ) -> None:
+        super().__init__()
+        self.settings, self.range_m, self.accel_scale = settings, range_m, accel_scale_mps2
+        self.params = params
+
+    def idm(self, v, v0, gap, leader_speed):
+        """IDM acceleration; ``gap`` inf (no leader) gives the free-road term."""
+        s = self.settings
+        free = 1.0 - (v / v0.clamp(min=0.1)) ** 4
+        dv = v - leader_speed
+        wanted = s.min_gap_m + (
+            v * s.time_headway_s
+            + v * dv / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2))
+        ).clamp(min=0.0)
+        interaction = torch.where(
+            torch.isinf(gap), torch.zeros_like(gap), (wanted / gap.clamp(min=0.1)) ** 2
+        )
+        return s.max_accel_mps2 * (free - interaction)
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        ego = len(EGO_FEATURES)
+        v0 = observation[..., EGO_FEATURES.index("speed_limit")] * SPEED_LIMIT_SCALE_MPS
+        v = observation[..., 0] * v0
+        cars = observation[..., ego:].unflatten(-1, (len(SLOTS), len(VEHICLE_FEATURES)))
+        normalised_gap = cars[..., 0]
+        gap = torch.where(
+            normalised_gap.abs() >= 1.0,
+            torch.full_like(normalised_gap, math.inf),
+            normalised_gap.abs() * self.range_m,
+        )
+        speed = v.unsqueeze(-1) + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
+        slot = {name: i for i, name in enumerate(SLOTS)}
+
+        def follow(side):  # the ego's acceleration behind the front vehicle of a lane
+            i = slot[f"{side}_front"]
+            return self.idm(v, v0, gap[..., i], speed[..., i])
+
+        own = follow("own")
+        s = self.settings
+        best_gain = torch.full_like(v, -math.inf)
+        lane = torch.ones_like(v, dtype=torch.long)  # keep
+        ego_length = EGO_SIZE_M[0]
+        for choice, side, bias in ((0, "left", 0.0), (2, "right", s.keep_right_mps2)):
+            front, rear = slot[f"{side}_front"], slot[f"{side}_rear"]
+            new = follow(side)
+            follower_speed = speed[..., rear]
+            follower_new = self.idm(follower_speed, v0, gap[..., rear], v)
+            behind_front = gap[..., rear] + ego_length + gap[..., front]
+            follower_old = self.idm(follower_speed, v0, behind_front, speed[..., front])
+            gain = new - own + s.politeness * (follower_new - follower_old) + bias
+            safe = follower_new > -s.safe_decel_mps2
+            ok = action_mask[..., choice].bool() & safe & (gain > s.threshold_mps2)
+            better = ok & (gain > best_gain)
+            lane = torch.where(better, torch.full_like(lane, choice), lane)
+            best_gain = torch.where(better, gain, best_gain)
+        accel = torch.gather(
+            torch.stack([follow("left"), own, follow("right")], dim=-1), -1, lane.unsqueeze(-1)
+        ).squeeze(-1)
+        command = (accel / self.accel_scale).clamp(-1.0, 1.0)
+        params = torch.zeros(v.shape + (3, self.params))
+        params[..., 1] = command.unsqueeze(-1)  # velocity change, in every choice's slot
+        # steering stays 0: the target lane's centre
+        return lane, params

@@ -1,0 +1,279 @@
+"""Experiment ``decision``: train an agent on the train routes, evaluate it on the test routes.
+
+``python -m enead.train +experiment=decision agent=enead|pdqn|rpdqn|pddpg|rule`` trains the
+agent (LightningModule, torchrl Collector and ReplayBuffer) on perturbed perception, then
+drives every test route once with the greedy policy (in ``eval_workers`` processes: libsumo
+holds one simulation per process) and writes metrics.json: the driving metrics overall and
+per density band (enead.decision.metrics), every test episode, and the training summary;
+plus training curves (CSV and TensorBoard logs, ``decision.png``). Rerunning in the same
+output directory resumes from the last checkpoint.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from enead.config.schemas import spec
+from enead.decision.agents import AgentSettings
+from enead.decision.env import DrivingEnv, EnvSettings
+from enead.decision.metrics import aggregate
+from enead.utils.run import RunContext
+
+log = logging.getLogger(__name__)
+
+CONFIG_KEY = "decision"
+
+
+@dataclass
+class TrainingSettings:
+    total_frames: int = spec(60_000, help="environment steps of training", min=0)
+    frames_per_batch: int = spec(100, help="steps collected per training step", min=1)
+    updates_per_frame: float = spec(0.5, help="gradient updates per collected step", min=0.0)
+    warmup_frames: int = spec(5_000, help="first steps driven by the rule driver", min=0)
+    learn_start: int = spec(1_000, help="transitions stored before the first update", min=1)
+    checkpoint_every: int = spec(
+        2_000, help="optimizer steps between checkpoints (Lightning's global step)", min=1
+    )
+
+
+@dataclass
+class Settings:
+    env: EnvSettings = spec(EnvSettings(), help="the driving environment")
+    agent: AgentSettings = spec(AgentSettings(), help="the agent (config group agent/)")
+    training: TrainingSettings = spec(TrainingSettings(), help="the training budget")
+    eval_episodes: int = spec(0, help="test routes driven (0 = every test route)", min=0)
+    eval_workers: int = spec(2, help="processes driving the test routes", min=1, max=64)
+    threads: int = spec(1, help="torch CPU threads of the learner", min=1, max=64)
+
+
+def _env(settings: EnvSettings, split: str, context: RunContext) -> DrivingEnv:
+    shared = context.shared
+    return DrivingEnv(
+        settings,
+        split=split,
+        world=shared["world"],
+        energy=shared["energy"],
+        zoo=shared["perception"],
+        device=shared["device"],
+        cache_dir=context.cfg.paths.cache_dir,
+    )
+
+
+def _trainer(context: RunContext, settings: Settings):
+    import pytorch_lightning as pl
+    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
+
+    loggers = [
+        CSVLogger(context.output_dir, name="logs"),
+        TensorBoardLogger(context.output_dir, name="tensorboard"),
+    ]
+    for logger in loggers:
+        context.on_close(lambda logger=logger: logger.finalize("finished"))
+    checkpoints = context.output_dir / "checkpoints"
+    trainer = pl.Trainer(
+        max_epochs=1,
+        logger=loggers,
+        default_root_dir=context.output_dir,
+        callbacks=[
+            pl.callbacks.ModelCheckpoint(
+                dirpath=checkpoints,
+                every_n_train_steps=settings.training.checkpoint_every,
+                save_last=True,
+                save_top_k=1,
+            )
+        ],
+        accelerator="cpu",
+        devices=1,
+        enable_progress_bar=True,
+        enable_model_summary=False,
+        log_every_n_steps=10,
+    )
+    return trainer, checkpoints / "last.ckpt"
+
+
+def build_module(settings: Settings, context: RunContext):
+    from torchrl.collectors import Collector
+
+    from enead.decision.module import DecisionModule
+    from enead.decision.wrappers import check_spaces, to_torchrl
+
+    probe = _env(settings.env, "train", context)
+    observation_size, choices, params = check_spaces(probe)
+    probe.close()
+    seed = context.seed
+
+    def make_collector(policy):
+        env = to_torchrl(_env(settings.env, "train", context))
+        env.set_seed(seed)
+        return Collector(env, policy, frames_per_batch=settings.training.frames_per_batch)
+
+    t = settings.training
+    return DecisionModule(
+        asdict(settings.agent),
+        observation_size,
+        choices,
+        params,
+        total_frames=t.total_frames,
+        frames_per_batch=t.frames_per_batch,
+        updates_per_frame=t.updates_per_frame,
+        warmup_frames=t.warmup_frames,
+        learn_start=t.learn_start,
+        range_m=context.shared["world"].sensor.range_m,
+        accel_scale_mps2=settings.env.accel_scale_mps2,
+        make_collector=make_collector,
+    )
+
+
+# -- evaluation ---------------------------------------------------------------------------
+_eval_env: DrivingEnv | None = None
+
+
+def _drive(acting, env: DrivingEnv, route: int, seed: int) -> dict[str, Any]:
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    observation, _ = env.reset(seed=seed, options={"route": route})
+    done = False
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        while not done:
+            out = acting(
+                torch.as_tensor(observation["observation"]),
+                torch.as_tensor(observation["action_mask"]),
+            )
+            action = {"lane": int(out[0]), "params": out[1].numpy()}
+            observation, _, terminated, truncated, info = env.step(action)
+            done = terminated or truncated
+    return info["episode"]
+
+
+def _init_eval(arguments: tuple) -> None:
+    global _eval_env
+    settings, split, shared, cache_dir = arguments
+    torch.set_num_threads(1)
+    _eval_env = DrivingEnv(
+        settings,
+        split=split,
+        world=shared["world"],
+        energy=shared["energy"],
+        zoo=shared["perception"],
+        device=shared["device"],
+        cache_dir=cache_dir,
+    )
+
+
+def _eval_route(job: tuple) -> dict[str, Any]:
+    acting, route, seed = job
+    return _drive(acting, _eval_env, route, seed)
+
+
+def evaluate(acting, settings: Settings, context: RunContext) -> list[dict[str, Any]]:
+    """Drive each test route once, greedily, with fixed seeds (route index = seed)."""
+    test = _env(settings.env, "test", context)
+    routes = list(range(len(test.routes)))
+    if settings.eval_episodes:
+        routes = routes[: settings.eval_episodes]
+    acting = acting.eval()
+    started = time.perf_counter()
+    if settings.eval_workers <= 1 or len(routes) < 2:
+        episodes = [_drive(acting, test, r, r) for r in routes]
+        test.close()
+    else:
+        test.close()
+        from concurrent.futures import ProcessPoolExecutor
+        from multiprocessing import get_context
+
+        arguments = (
+            settings.env,
+            "test",
+            {k: context.shared[k] for k in ("world", "energy", "perception", "device")},
+            context.cfg.paths.cache_dir,
+        )
+        with ProcessPoolExecutor(
+            min(settings.eval_workers, len(routes)),
+            mp_context=get_context("spawn"),
+            initializer=_init_eval,
+            initargs=(arguments,),
+        ) as pool:
+            episodes = list(pool.map(_eval_route, [(acting, r, r) for r in routes]))
+    log.info("evaluated %d test routes in %.1f s", len(routes), time.perf_counter() - started)
+    return episodes
+
+
+def _plot(output_dir: Path, result: dict[str, Any]) -> None:
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    curves: dict[str, list[tuple[float, float]]] = {}
+    logs = sorted((output_dir / "logs").glob("version_*/metrics.csv"))
+    if logs:
+        with open(logs[-1]) as stream:
+            for row in csv.DictReader(stream):
+                for key in ("train/episode_return", "train/loss_critic"):
+                    if row.get(key):
+                        curves.setdefault(key, []).append((float(row["step"]), float(row[key])))
+    bands = result["test"]["bands"]
+    figure, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for axis, key in zip(axes[:2], ("train/episode_return", "train/loss_critic"), strict=True):
+        points = curves.get(key, [])
+        if points:
+            steps, values = zip(*points, strict=True)
+            axis.plot(steps, values, ".", ms=2, alpha=0.5)
+            if len(values) >= 10:
+                window = max(1, len(values) // 20)
+                smooth = np.convolve(values, np.ones(window) / window, mode="valid")
+                axis.plot(steps[window - 1 :], smooth, "-")
+        axis.set_title(key.split("/")[1].replace("_", " "))
+        axis.set_xlabel("optimizer step")
+    names = list(bands)
+    for offset, metric in enumerate(("ttc_r", "ac", "dec")):
+        axes[2].bar(
+            np.arange(len(names)) + 0.27 * (offset - 1),
+            [bands[n][metric] for n in names],
+            width=0.27,
+            label=metric.upper().replace("_", "-"),
+        )
+    axes[2].set_xticks(range(len(names)), names)
+    axes[2].set_title(f"test routes ({result['agent']}, emulated perception)")
+    axes[2].legend()
+    figure.tight_layout()
+    figure.savefig(output_dir / "decision.png", dpi=120)
+    plt.close(figure)
+
+
+def run(context: RunContext, settings: Settings) -> dict[str, Any]:
+    torch.set_num_threads(settings.threads)
+    module = build_module(settings, context)
+    trained: dict[str, Any] = {"frames": 0, "updates": 0, "seconds": 0.0}
+    if settings.agent.learns and settings.training.total_frames > 0:
+        trainer, last = _trainer(context, settings)
+        started = time.perf_counter()
+        trainer.fit(module, ckpt_path=str(last) if last.is_file() else None)
+        trained = {
+            "frames": module.frames,
+            "updates": module.updates,
+            "seconds": time.perf_counter() - started,
+            "buffer": len(module.buffer),
+        }
+    acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
+    episodes = evaluate(acting, settings, context)
+    result = {
+        "emulated": True,
+        "agent": settings.agent.name,
+        "backend": settings.env.backend,
+        "perception": settings.env.perception.mode,
+        "training": trained,
+        "test": aggregate(episodes, context.shared["device"]),
+        "episodes": episodes,
+    }
+    _plot(context.output_dir, result)
+    return result

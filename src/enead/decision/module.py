@@ -1,0 +1,302 @@
+"""Each agent as a LightningModule: torchrl Collector in, ReplayBuffer, manual optimisation.
+
+One ``training_step`` takes one batch of collected frames (the collector is the "data
+loader"), stores its transitions with a_{t+1}, and runs ``updates_per_frame`` gradient
+updates per frame: a critic step every update, an actor step every ``actor_delay`` updates,
+soft target updates after each. The first ``warmup_frames`` are driven by the rule driver
+(and no update runs before ``learn_start`` transitions are stored). Checkpoints hold the
+networks, the optimisers, the exploration schedule, the frame count and the replay buffer,
+so a killed run resumes where it was.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable, Iterator
+from dataclasses import asdict
+from typing import Any
+
+import pytorch_lightning as pl
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from torch import nn
+from torch.utils.data import IterableDataset
+from torchrl.data import LazyTensorStorage, ReplayBuffer
+from torchrl.objectives import SoftUpdate
+
+from enead.decision.agents import AgentSettings
+from enead.decision.agents.losses import PDDPGLoss, PDQNLoss
+from enead.decision.agents.networks import (
+    CollapsedActor,
+    CollapsedCritic,
+    ParamActor,
+    ParamCritic,
+)
+from enead.decision.agents.policy import PDDPGPolicy, PDQNPolicy
+from enead.decision.agents.rule import RuleDriver
+
+log = logging.getLogger(__name__)
+
+STORED = (
+    "observation",
+    "action_mask",
+    "lane",
+    "params",
+    "collapsed_action",
+    ("next", "observation"),
+    ("next", "action_mask"),
+    ("next", "reward"),
+    ("next", "terminated"),
+    "next_executed_params",
+    "has_next_action",
+)
+
+
+class NonFiniteError(FloatingPointError):
+    """NaN or inf in an observation, a reward or a loss; the message names which and when."""
+
+
+def check_finite(name: str, value: torch.Tensor, frame: int) -> None:
+    if value.is_floating_point() and not torch.isfinite(value).all():
+        bad = (~torch.isfinite(value)).nonzero()[0].tolist()
+        raise NonFiniteError(
+            f"{name} is not finite at frame {frame} (first bad entry at index {bad}); "
+            "training stopped"
+        )
+
+
+class _Acting(nn.Module):
+    """The collector's policy: the rule driver during warm-up, then the agent's own."""
+
+    def __init__(self, agent: nn.Module | None, rule: nn.Module | None, warmup_frames: int):
+        super().__init__()
+        self.agent, self.rule, self.warmup_frames = agent, rule, warmup_frames
+        self.register_buffer("frames", torch.zeros((), dtype=torch.long))
+        self.collapsed = isinstance(agent, PDDPGPolicy)
+
+    def forward(self, observation, action_mask):
+        if self.agent is None or (self.rule is not None and self.frames < self.warmup_frames):
+            lane, params = self.rule(observation, action_mask)
+            if not self.collapsed:
+                return lane, params
+            scores = torch.nn.functional.one_hot(lane, params.shape[-2]).float() * 2.0 - 1.0
+            return lane, params, torch.cat([scores, params.flatten(-2)], dim=-1)
+        return self.agent(observation, action_mask)
+
+
+class _CollectorStream(IterableDataset):
+    """Batches from the collector until the module has seen its total frames."""
+
+    def __init__(self, module: DecisionModule) -> None:
+        self.module = module
+
+    def __iter__(self) -> Iterator[TensorDictBase]:
+        for batch in self.module.collector():
+            yield batch
+            if self.module.frames >= self.module.total_frames:
+                return
+
+
+def _as_is(batch):
+    return batch  # a collected TensorDict is a batch already
+
+
+class DecisionModule(pl.LightningModule):
+    def __init__(
+        self,
+        agent: dict[str, Any],
+        observation_size: int,
+        choices: int,
+        params: int,
+        *,
+        total_frames: int,
+        frames_per_batch: int,
+        updates_per_frame: float,
+        warmup_frames: int,
+        learn_start: int,
+        range_m: float = 50.0,
+        accel_scale_mps2: float = 3.0,
+        make_collector: Callable[[nn.Module], Any] | None = None,
+    ) -> None:
+        super().__init__()
+        self.save_hyperparameters(ignore=["make_collector"])
+        self.automatic_optimization = False
+        from enead.config import validate_node
+
+        self.settings: AgentSettings = validate_node(agent, AgentSettings, "decision.agent")
+        s = self.settings
+        self.total_frames, self.frames_per_batch = total_frames, frames_per_batch
+        self.updates_per_frame, self.learn_start = updates_per_frame, learn_start
+        self.make_collector = make_collector
+        rule = (
+            RuleDriver(s.rule, range_m, accel_scale_mps2, params)
+            if warmup_frames or not (s.learns)
+            else None
+        )
+        self.loss: PDQNLoss | PDDPGLoss | None = None
+        agent_policy = None
+        if s.parameterized_q:
+            actor = ParamActor(observation_size, choices, params, s.hidden)
+            critic = ParamCritic(observation_size, choices, params, s.hidden)
+            self.loss = PDQNLoss(
+                actor,
+                critic,
+                gamma=s.gamma,
+                target_penalty=s.target_penalty,
+                actor_regulariser=s.actor_regulariser,
+            )
+            agent_policy = PDQNPolicy(actor, critic, choices, params, s.exploration)
+        elif s.name == "pddpg":
+            actor = CollapsedActor(observation_size, choices, params, s.hidden)
+            critic = CollapsedCritic(observation_size, choices, params, s.hidden)
+            self.loss = PDDPGLoss(actor, critic, gamma=s.gamma)
+            agent_policy = PDDPGPolicy(actor, choices, params, s.exploration)
+        self.acting = _Acting(agent_policy, rule, warmup_frames if s.learns else 0)
+        out_keys = ["lane", "params"] + (["collapsed_action"] if s.name == "pddpg" else [])
+        self.policy = TensorDictModule(
+            self.acting, in_keys=["observation", "action_mask"], out_keys=out_keys
+        )
+        self.buffer = ReplayBuffer(
+            storage=LazyTensorStorage(s.buffer_size), batch_size=s.batch_size
+        )
+        self.target_updater = SoftUpdate(self.loss, tau=s.tau) if self.loss else None
+        self.updates = 0
+        self._pending: TensorDictBase | None = None
+        self._episode_return = 0.0
+        self._collector = None
+
+    # -- data --------------------------------------------------------------------------------
+    @property
+    def frames(self) -> int:
+        return int(self.acting.frames)
+
+    def collector(self):
+        if self._collector is None:
+            self._collector = self.make_collector(self.policy)
+        return self._collector
+
+    def train_dataloader(self):
+        return torch.utils.data.DataLoader(
+            _CollectorStream(self), batch_size=None, collate_fn=_as_is
+        )
+
+    def transfer_batch_to_device(self, batch, device, dataloader_idx):
+        return batch.to(device)
+
+    def transitions(self, batch: TensorDictBase) -> TensorDictBase | None:
+        """The batch's transitions that know a_{t+1}; the last one waits for the next batch.
+
+        a_{t+1} is the parameter vector executed at t+1: the environment's
+        ``executed_params`` where it reports them, else the policy's parameters at t+1.
+        """
+        if self._pending is not None:
+            batch = torch.cat([self._pending, batch], 0)
+        done = batch["next", "done"].squeeze(-1)
+        executed = (
+            batch["next", "executed_params"]
+            if ("next", "executed_params") in batch.keys(True)
+            else batch["params"]
+        )
+        next_executed = torch.zeros_like(executed)
+        next_executed[:-1] = executed[1:]
+        has_next = ~done
+        has_next[-1] = False
+        self._pending = None if done[-1] else batch[-1:].clone()
+        ready = len(batch) if done[-1] else len(batch) - 1
+        batch = batch[:ready].clone(recurse=False)
+        batch["next_executed_params"] = next_executed[:ready]
+        batch["has_next_action"] = has_next[:ready]
+        if "collapsed_action" not in batch.keys():
+            batch["collapsed_action"] = torch.zeros(batch.shape + (1,))
+        return batch.select(*STORED) if batch.numel() else None
+
+    # -- training ----------------------------------------------------------------------------
+    def configure_optimizers(self):
+        if self.loss is None:
+            return []
+        s = self.settings
+        return [
+            torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=s.lr_actor),
+            torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=s.lr_critic),
+        ]
+
+    def training_step(self, batch: TensorDictBase, batch_index: int):
+        frame = self.frames
+        for name in ("observation", ("next", "observation"), ("next", "reward")):
+            check_finite(str(name), batch[name], frame)
+        self.acting.frames += batch.numel()
+        if self.acting.agent is not None:
+            self.acting.agent.frames.copy_(self.acting.frames)
+        self._log_episodes(batch)
+        stored = self.transitions(batch)
+        if stored is not None:
+            self.buffer.extend(stored)
+        if self.loss is None or len(self.buffer) < max(self.learn_start, self.settings.batch_size):
+            return None
+        actor_optim, critic_optim = self.optimizers()
+        updates = max(1, round(batch.numel() * self.updates_per_frame))
+        for _ in range(updates):
+            sample = self.buffer.sample()
+            loss_critic, td_error = self.loss.loss_critic(sample)
+            check_finite("loss_critic", loss_critic, self.frames)
+            critic_optim.zero_grad()
+            self.manual_backward(loss_critic)
+            self.clip_gradients(critic_optim, self.settings.grad_clip, "norm")
+            critic_optim.step()
+            self.updates += 1
+            if self.updates % self.settings.actor_delay == 0:
+                loss_actor = self.loss.loss_actor(sample)
+                check_finite("loss_actor", loss_actor, self.frames)
+                actor_optim.zero_grad()
+                self.manual_backward(loss_actor)
+                self.clip_gradients(actor_optim, self.settings.grad_clip, "norm")
+                actor_optim.step()
+                self.log("train/loss_actor", loss_actor.detach())
+            self.target_updater.step()
+        self.log("train/loss_critic", loss_critic.detach(), prog_bar=True)
+        self.log("train/td_error_abs", td_error.abs().mean())
+        self.log("train/epsilon", self.acting.agent.epsilon())
+        self.log("train/frames", float(self.frames), prog_bar=True)
+        return None
+
+    def _log_episodes(self, batch: TensorDictBase) -> None:
+        rewards = batch["next", "reward"].reshape(-1).tolist()
+        done = batch["next", "done"].reshape(-1).tolist()
+        terminated = batch["next", "terminated"].reshape(-1).tolist()
+        for reward, end, crash in zip(rewards, done, terminated, strict=True):
+            self._episode_return += reward
+            if end:
+                self.log("train/episode_return", self._episode_return, on_step=True)
+                self.log("train/episode_collision", float(crash), on_step=True)
+                self._episode_return = 0.0
+
+    # -- checkpoints -------------------------------------------------------------------------
+    def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        checkpoint["replay_buffer"] = self.buffer.state_dict()
+        checkpoint["updates"] = self.updates
+        checkpoint["settings"] = asdict(self.settings)
+
+    def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
+        if "replay_buffer" in checkpoint:
+            self.buffer.load_state_dict(checkpoint["replay_buffer"])
+        self.updates = int(checkpoint.get("updates", 0))
+
+    def teardown(self, stage: str) -> None:
+        if self._collector is not None:
+            self._collector.shutdown()
+            self._collector = None
+
+    # -- acting without exploration ---------------------------------------------------------
+    @torch.no_grad()
+    def act(self, observation, action_mask) -> tuple[int, Any]:
+        """The greedy action for one observation (evaluation)."""
+        from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+        acting = self.acting.agent if self.acting.agent is not None else self.acting.rule
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            out = acting(
+                torch.as_tensor(observation, dtype=torch.float32),
+                torch.as_tensor(action_mask),
+            )
+        return int(out[0]), out[1].numpy()

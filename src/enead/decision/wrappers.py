@@ -1,0 +1,79 @@
+"""Any parameterized-action gymnasium environment, ready for the agents and for torchrl.
+
+The agents need ``Dict(lane=Discrete(K), params=Box(-1, 1, (K, P)))`` actions and a
+``Dict(observation=Box, action_mask=MultiBinary(K))`` observation. :func:`check_spaces`
+names what does not fit; :class:`WithActionMask` gives a Box-observation environment an
+all-allowed mask; :func:`to_torchrl` wraps it with torchrl's GymWrapper (a Dict action works
+there, a Tuple does not) and reads ``info["executed_params"]`` where the environment
+reports it.
+"""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+
+def check_spaces(env: gym.Env) -> tuple[int, int, int]:
+    """(observation size, K, P) of a fitting environment; a clear error otherwise."""
+    action = env.action_space
+    expected = "Dict(lane=Discrete(K), params=Box(-1, 1, (K, P)))"
+    if not isinstance(action, spaces.Dict) or set(action.spaces) != {"lane", "params"}:
+        raise ValueError(f"action space {action}: the agents need {expected}")
+    lane, params = action["lane"], action["params"]
+    if not isinstance(lane, spaces.Discrete) or not isinstance(params, spaces.Box):
+        raise ValueError(f"action space {action}: the agents need {expected}")
+    if params.shape[:1] != (lane.n,) or len(params.shape) != 2:
+        raise ValueError(f"params has shape {params.shape}: expected (K, P) with K = {lane.n}")
+    if not (np.allclose(params.low, -1.0) and np.allclose(params.high, 1.0)):
+        raise ValueError("params must be bounded in [-1, 1] (tanh actors, inverting gradients)")
+    observation = env.observation_space
+    if isinstance(observation, spaces.Dict):
+        if "observation" not in observation.spaces:
+            raise ValueError(f"observation space {observation}: needs an 'observation' Box")
+        observation = observation["observation"]
+    if not isinstance(observation, spaces.Box) or len(observation.shape) != 1:
+        raise ValueError(f"observation {observation}: the agents need a flat Box")
+    return int(observation.shape[0]), int(lane.n), int(params.shape[1])
+
+
+class WithActionMask(gym.ObservationWrapper):
+    """A Box observation as Dict(observation, action_mask) with every choice allowed."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        choices = env.action_space["lane"].n
+        self._mask = np.ones(choices, dtype=np.int8)
+        self.observation_space = spaces.Dict(
+            {"observation": env.observation_space, "action_mask": spaces.MultiBinary(choices)}
+        )
+
+    def observation(self, observation):
+        return {"observation": np.asarray(observation, dtype=np.float32), "action_mask": self._mask}
+
+
+def prepare(env: gym.Env) -> gym.Env:
+    """``env`` with the observation the agents read (checked)."""
+    check_spaces(env)
+    if not isinstance(env.observation_space, spaces.Dict):
+        env = WithActionMask(env)
+    return env
+
+
+def to_torchrl(env: gym.Env):
+    """torchrl's GymWrapper of a prepared environment (reads executed_params when there)."""
+    from torchrl.data import Unbounded
+    from torchrl.envs import GymWrapper
+    from torchrl.envs.gym_like import default_info_dict_reader
+
+    env = prepare(env)
+    wrapped = GymWrapper(env, categorical_action_encoding=True)
+    if getattr(env.unwrapped, "reports_executed_params", False):
+        shape = env.action_space["params"].shape
+        wrapped.set_info_dict_reader(
+            default_info_dict_reader(
+                ["executed_params"], spec={"executed_params": Unbounded(shape)}
+            )
+        )
+    return wrapped
