@@ -23,7 +23,6 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torch.utils.data import IterableDataset
 from torchrl.data import LazyTensorStorage, ReplayBuffer
-from torchrl.objectives import SoftUpdate
 
 from enead.decision.agents import AgentSettings
 from enead.decision.agents.losses import PDDPGLoss, PDQNLoss
@@ -160,7 +159,6 @@ class DecisionModule(pl.LightningModule):
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(s.buffer_size), batch_size=s.batch_size
         )
-        self.target_updater = SoftUpdate(self.loss, tau=s.tau) if self.loss else None
         self.updates = 0
         self._pending: TensorDictBase | None = None
         self._episode_return = 0.0
@@ -217,8 +215,12 @@ class DecisionModule(pl.LightningModule):
             return []
         s = self.settings
         return [
-            torch.optim.Adam(self.loss.actor_network_params.values(True, True), lr=s.lr_actor),
-            torch.optim.Adam(self.loss.value_network_params.values(True, True), lr=s.lr_critic),
+            torch.optim.Adam(
+                self.loss.actor_network_params.values(True, True), lr=s.lr_actor, foreach=True
+            ),
+            torch.optim.Adam(
+                self.loss.value_network_params.values(True, True), lr=s.lr_critic, foreach=True
+            ),
         ]
 
     def training_step(self, batch: TensorDictBase, batch_index: int):
@@ -236,6 +238,7 @@ class DecisionModule(pl.LightningModule):
             return None
         actor_optim, critic_optim = self.optimizers()
         updates = max(1, round(batch.numel() * self.updates_per_frame))
+        loss_actor = None
         for _ in range(updates):
             sample = self.buffer.sample()
             loss_critic, td_error = self.loss.loss_critic(sample)
@@ -252,24 +255,31 @@ class DecisionModule(pl.LightningModule):
                 self.manual_backward(loss_actor)
                 self.clip_gradients(actor_optim, self.settings.grad_clip, "norm")
                 actor_optim.step()
-                self.log("train/loss_actor", loss_actor.detach())
-            self.target_updater.step()
-        self.log("train/loss_critic", loss_critic.detach(), prog_bar=True)
-        self.log("train/td_error_abs", td_error.abs().mean())
+            self.loss.soft_update(self.settings.tau)
+        # logged once per collected batch: Lightning's log() costs about a millisecond
+        self.log("train/loss_critic", loss_critic.item(), prog_bar=True)
+        self.log("train/td_error_abs", td_error.abs().mean().item())
+        if loss_actor is not None:
+            self.log("train/loss_actor", loss_actor.item())
         self.log("train/epsilon", self.acting.agent.epsilon())
         self.log("train/frames", float(self.frames), prog_bar=True)
         return None
 
     def _log_episodes(self, batch: TensorDictBase) -> None:
+        """Mean return and collision share of the episodes that ended in this batch."""
         rewards = batch["next", "reward"].reshape(-1).tolist()
         done = batch["next", "done"].reshape(-1).tolist()
         terminated = batch["next", "terminated"].reshape(-1).tolist()
+        returns, crashes = [], []
         for reward, end, crash in zip(rewards, done, terminated, strict=True):
             self._episode_return += reward
             if end:
-                self.log("train/episode_return", self._episode_return, on_step=True)
-                self.log("train/episode_collision", float(crash), on_step=True)
+                returns.append(self._episode_return)
+                crashes.append(float(crash))
                 self._episode_return = 0.0
+        if returns:
+            self.log("train/episode_return", sum(returns) / len(returns))
+            self.log("train/episode_terminated", sum(crashes) / len(crashes))
 
     # -- checkpoints -------------------------------------------------------------------------
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:

@@ -43,7 +43,7 @@ class WithActionMask(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
-        choices = env.action_space["lane"].n
+        choices = int(env.action_space["lane"].n)
         self._mask = np.ones(choices, dtype=np.int8)
         self.observation_space = spaces.Dict(
             {"observation": env.observation_space, "action_mask": spaces.MultiBinary(choices)}

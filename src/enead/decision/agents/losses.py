@@ -94,6 +94,17 @@ class PDQNLoss(LossModule):
             loss = loss + self.beta_2 * (x - _flat(batch["params"])).pow(2).sum(-1).mean()
         return loss
 
+    @torch.no_grad()
+    def soft_update(self, tau: float) -> None:
+        """theta' <- theta' + tau (theta - theta'), for actor and critic targets."""
+        for online, target in (
+            (self.actor_network_params, self.target_actor_network_params),
+            (self.value_network_params, self.target_value_network_params),
+        ):
+            torch._foreach_lerp_(
+                list(target.values(True, True)), list(online.values(True, True)), tau
+            )
+
     def forward(self, batch: TensorDictBase) -> TensorDict:
         loss_critic, td_error = self.loss_critic(batch)
         return TensorDict(
@@ -129,6 +140,7 @@ class PDDPGLoss(LossModule):
 
     _actor = PDQNLoss._actor
     _critic = PDQNLoss._critic
+    soft_update = PDQNLoss.soft_update
 
     def loss_critic(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         s, a_t = batch["observation"], batch["collapsed_action"]

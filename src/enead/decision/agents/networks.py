@@ -29,7 +29,13 @@ class ParamActor(nn.Module):
 
 
 class ParamCritic(nn.Module):
-    """Q(s, x): one value per choice, from the state and every choice's parameters."""
+    """Q(s, x): one value per choice, from the state and every choice's parameters.
+
+    The authors' critic ends in one linear layer over [state features, parameter features],
+    which makes Q additive in s and x: the best parameters could then not depend on the
+    state (measured: on tests' ParamTarget task its actor stayed at chance). A hidden
+    layer after the concatenation lets them interact.
+    """
 
     def __init__(self, observation_size: int, choices: int, params: int, hidden: int = 64):
         super().__init__()
@@ -40,7 +46,9 @@ class ParamCritic(nn.Module):
             nn.ReLU(),
         )
         self.action = nn.Sequential(nn.Linear(choices * params, hidden), nn.ReLU())
-        self.head = nn.Linear(2 * hidden, choices)
+        self.head = nn.Sequential(
+            nn.Linear(2 * hidden, hidden), nn.ReLU(), nn.Linear(hidden, choices)
+        )
 
     def forward(self, observation: torch.Tensor, params: torch.Tensor) -> torch.Tensor:
         joint = torch.cat([self.state(observation), self.action(params)], dim=-1)

@@ -1,0 +1,230 @@
+"""The agents as LightningModules: generic on parameterized-action envs, learning, resuming."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import pytorch_lightning as pl
+import torch
+from gymnasium import spaces
+from tensordict import TensorDict
+
+from enead.decision.agents.rule import RuleDriver, RuleSettings
+from enead.decision.module import DecisionModule, NonFiniteError
+from enead.decision.wrappers import check_spaces, prepare, to_torchrl
+
+
+ONE_PARAMETER = {"exploration": {"noise_start": [0.3], "noise_end": [0.05]}}
+
+
+class ParamTarget(gym.Env):
+    """A different kind of task: pick the right one of two choices and hit its target.
+
+    s ~ U(-1, 1)^2; the right choice is 1 when s_1 > 0, else 0; its parameter should be
+    s_0 (choice 0) or -s_0 (choice 1). Reward 1 - (p - target)^2 for the right choice,
+    -0.5 for the wrong one; every episode is one step. Optimal return: 1.
+    """
+
+    def __init__(self) -> None:
+        self.observation_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
+        self.action_space = spaces.Dict(
+            {"lane": spaces.Discrete(2), "params": spaces.Box(-1.0, 1.0, (2, 1), np.float32)}
+        )
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.state = self.np_random.uniform(-1, 1, 2).astype(np.float32)
+        return self.state, {}
+
+    def step(self, action):
+        choice, params = int(action["lane"]), np.asarray(action["params"])
+        right = int(self.state[1] > 0)
+        target = self.state[0] if right == 0 else -self.state[0]
+        reward = 1.0 - float(params[choice, 0] - target) ** 2 if choice == right else -0.5
+        return self.state, reward, True, False, {}
+
+
+def train(agent: dict, frames: int, tmp_path=None, seed: int = 0) -> DecisionModule:
+    from torchrl.collectors import Collector
+
+    pl.seed_everything(seed, verbose=False)
+
+    def make_collector(policy):
+        env = to_torchrl(ParamTarget())
+        env.set_seed(seed)
+        return Collector(env, policy, frames_per_batch=50)
+
+    module = DecisionModule(
+        {
+            "exploration": {
+                "anneal_frames": frames // 2,
+                "noise_start": [0.3],
+                "noise_end": [0.05],
+            },
+            "batch_size": 64,
+            **agent,
+        },
+        2,
+        2,
+        1,
+        total_frames=frames,
+        frames_per_batch=50,
+        updates_per_frame=1.0,
+        warmup_frames=0,
+        learn_start=200,
+        make_collector=make_collector,
+    )
+    trainer = pl.Trainer(
+        max_epochs=1,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=tmp_path,
+    )
+    trainer.fit(module)
+    return module
+
+
+def greedy_return(module: DecisionModule, episodes: int = 300) -> float:
+    env = prepare(ParamTarget())
+    total = 0.0
+    for episode in range(episodes):
+        observation, _ = env.reset(seed=10_000 + episode)
+        lane, params = module.act(observation["observation"], observation["action_mask"])
+        total += env.step({"lane": lane, "params": params})[1]
+    return total / episodes
+
+
+def test_the_spaces_are_checked_with_a_clear_message():
+    class TupleEnv(ParamTarget):
+        def __init__(self):
+            super().__init__()
+            self.action_space = spaces.Tuple(
+                (spaces.Discrete(2), spaces.Box(-1, 1, (2, 1), np.float32))
+            )
+
+    with pytest.raises(ValueError, match=r"Dict\(lane=Discrete\(K\)"):
+        check_spaces(TupleEnv())
+    assert check_spaces(ParamTarget()) == (2, 2, 1)
+
+
+@pytest.mark.parametrize(
+    ("agent", "floor"),
+    [
+        ({"name": "enead", "target_penalty": 0.4}, 0.9),
+        pytest.param({"name": "pdqn"}, 0.9, marks=pytest.mark.slow),
+        pytest.param({"name": "pddpg"}, 0.8, marks=pytest.mark.slow),
+    ],
+)
+def test_agents_learn_a_second_parameterized_task(agent, floor):
+    random = np.mean(
+        [
+            (1 - (np.random.uniform(-1, 1) - np.random.uniform(-1, 1)) ** 2) * 0.5 - 0.25
+            for _ in range(2000)
+        ]
+    )
+    module = train(agent, frames=4000)
+    achieved = greedy_return(module)
+    assert achieved > floor > random + 0.5, (achieved, random)
+
+
+def test_transitions_carry_the_next_executed_parameters_across_batches():
+    module = DecisionModule(
+        {"name": "enead", "target_penalty": 0.4, **ONE_PARAMETER},
+        2,
+        2,
+        1,
+        total_frames=10,
+        frames_per_batch=3,
+        updates_per_frame=1.0,
+        warmup_frames=0,
+        learn_start=1,
+    )
+
+    def chunk(first: int, done_at: set[int]) -> TensorDict:
+        n = 3
+        steps = torch.arange(first, first + n, dtype=torch.float32)
+        done = torch.tensor([[i in done_at] for i in range(first, first + n)])
+        return TensorDict(
+            {
+                "observation": steps[:, None].repeat(1, 2),
+                "action_mask": torch.ones(n, 2, dtype=torch.int8),
+                "lane": torch.zeros(n, dtype=torch.long),
+                "params": steps[:, None, None].repeat(1, 2, 1),
+                "next": {
+                    "observation": steps[:, None].repeat(1, 2) + 1,
+                    "action_mask": torch.ones(n, 2, dtype=torch.int8),
+                    "reward": torch.zeros(n, 1),
+                    "done": done,
+                    "terminated": done,
+                    "executed_params": -steps[:, None, None].repeat(1, 2, 1),
+                },
+            },
+            [n],
+        )
+
+    first = module.transitions(chunk(0, set()))  # step 2 waits for step 3's action
+    assert first["observation"][:, 0].tolist() == [0.0, 1.0]
+    assert first["next_executed_params"][:, 0, 0].tolist() == [-1.0, -2.0]
+    second = module.transitions(chunk(3, {4}))  # the episode ends at step 4
+    assert second["observation"][:, 0].tolist() == [2.0, 3.0, 4.0, 5.0][:3]
+    assert second["next_executed_params"][:, 0, 0].tolist()[:2] == [-3.0, -4.0]
+    assert second["has_next_action"].tolist() == [True, True, False]
+
+
+def test_non_finite_observations_stop_training_naming_them():
+    module = DecisionModule(
+        {"name": "pdqn", **ONE_PARAMETER},
+        2,
+        2,
+        1,
+        total_frames=10,
+        frames_per_batch=2,
+        updates_per_frame=1.0,
+        warmup_frames=0,
+        learn_start=1,
+    )
+    bad = TensorDict(
+        {
+            "observation": torch.tensor([[0.0, float("nan")], [0.0, 0.0]]),
+            "next": {"observation": torch.zeros(2, 2), "reward": torch.zeros(2, 1)},
+        },
+        [2],
+    )
+    with pytest.raises(NonFiniteError, match="observation is not finite at frame 0"):
+        module.training_step(bad, 0)
+
+
+def test_idm_matches_highway_envs_idm():
+    """Our IDM against highway-env's IDMVehicle.acceleration, with its parameters.
+
+    highway-env measures centre to centre (its s0 includes a vehicle length) and uses its
+    comfortable acceleration as IDM's a.
+    """
+    from highway_env.road.road import Road, RoadNetwork
+    from highway_env.vehicle.behavior import IDMVehicle
+
+    road = Road(RoadNetwork.straight_road_network(2), np_random=np.random.default_rng(0))
+    lane = road.network.get_lane(("0", "1", 0))
+    settings = RuleSettings(
+        time_headway_s=IDMVehicle.TIME_WANTED,
+        min_gap_m=IDMVehicle.DISTANCE_WANTED,
+        max_accel_mps2=IDMVehicle.COMFORT_ACC_MAX,
+        comfort_decel_mps2=-IDMVehicle.COMFORT_ACC_MIN,
+    )
+    rule = RuleDriver(settings, range_m=50.0, accel_scale_mps2=3.0)
+    target = min(30.0, lane.speed_limit or np.inf)
+    cases = [(25.0, 20.0, 30.0), (20.0, 25.0, 25.0), (30.0, 0.0, 60.0), (10.0, 10.0, 12.0)]
+    for ego_speed, leader_speed, distance in cases:
+        ego = IDMVehicle(road, lane.position(100, 0), speed=ego_speed, target_speed=target)
+        leader = IDMVehicle(road, lane.position(100 + distance, 0), speed=leader_speed)
+        theirs = ego.acceleration(ego, leader)
+        ours = rule.idm(
+            torch.tensor(ego_speed),
+            torch.tensor(target),
+            torch.tensor(distance),
+            torch.tensor(leader_speed),
+        )
+        assert float(ours) == pytest.approx(theirs, rel=1e-4), (ego_speed, leader_speed)

@@ -1,0 +1,193 @@
+"""The parameterized-action driving environment on SUMO, against SUMO's own answers."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import enead.decision  # noqa: F401  (registers the ids)
+from enead.decision.env import KEEP, LEFT, RIGHT, DrivingEnv
+from enead.decision.observation import EGO_FEATURES, SLOTS, VEHICLE_FEATURES
+from enead.perception.emulator import ground_truth
+from enead.world.clip import snapshot
+from enead.world.sim import EGO_ID
+
+pytestmark = pytest.mark.sumo
+
+ROUTES = {"count": 10, "duration_s": 8.0}
+
+
+def action(lane: int = KEEP, accel: float = 0.0, steer: float = 0.0) -> dict:
+    params = np.zeros((3, 2), dtype=np.float32)
+    params[lane] = (steer, accel)
+    return {"lane": lane, "params": params}
+
+
+@pytest.fixture
+def truth_env(tmp_path):
+    env = DrivingEnv({"routes": ROUTES, "perception": {"mode": "ground_truth"}}, cache_dir=tmp_path)
+    yield env
+    env.close()
+
+
+def slot(observation: np.ndarray, name: str, feature: str) -> float:
+    start = len(EGO_FEATURES) + SLOTS.index(name) * len(VEHICLE_FEATURES)
+    return float(observation[start + VEHICLE_FEATURES.index(feature)])
+
+
+def test_gymnasium_check_env_passes(tmp_path):
+    env = DrivingEnv({"routes": ROUTES}, cache_dir=tmp_path)
+    try:
+        check_env(env, skip_render_check=True)
+    finally:
+        env.close()
+
+
+def test_registered_id_makes_the_sumo_env(tmp_path):
+    env = gym.make("enead/Driving-v0", cache_dir=tmp_path)
+    try:
+        assert env.unwrapped.settings.backend == "sumo"
+        observation, _ = env.reset(seed=0)
+        assert env.observation_space.contains(observation)
+    finally:
+        env.close()
+
+
+def test_unknown_backend_and_bad_actions_are_named(tmp_path, truth_env):
+    with pytest.raises(ValueError, match="backend.*allowed|choices|sumo"):
+        DrivingEnv({"backend": "carla", "routes": ROUTES}, cache_dir=tmp_path)
+    truth_env.reset(seed=0)
+    with pytest.raises(ValueError, match="lane = 7"):
+        truth_env.step({"lane": 7, "params": np.zeros((3, 2), np.float32)})
+    bad = action()
+    bad["params"][1, 1] = np.nan
+    with pytest.raises(ValueError, match="not finite"):
+        truth_env.step(bad)
+
+
+def test_front_gap_and_speed_agree_with_sumos_leader(tmp_path):
+    truth_env = DrivingEnv(
+        {"routes": {**ROUTES, "bands": ["high"]}, "perception": {"mode": "ground_truth"}},
+        cache_dir=tmp_path,
+    )
+    truth_env.reset(seed=1, options={"route": 0})
+    sumo = truth_env.backend.sim.libsumo
+    checked = 0
+    for _ in range(100):
+        observation, *_ = truth_env.step(action())
+        leader = sumo.vehicle.getLeader(EGO_ID, 45.0)
+        if not leader or not leader[0]:
+            continue
+        leader_id, distance = leader
+        # SUMO's distance runs from the ego's front plus its minGap to the leader's back
+        gap = distance + sumo.vehicle.getMinGap(EGO_ID)
+        if gap > 40.0:  # the sensor sees centres up to 50 m away
+            continue
+        relative = sumo.vehicle.getSpeed(leader_id) - sumo.vehicle.getSpeed(EGO_ID)
+        assert slot(observation["observation"], "own_front", "gap") * 50.0 == pytest.approx(
+            gap, abs=0.35
+        )
+        assert slot(observation["observation"], "own_front", "relative_speed") * 10.0 == (
+            pytest.approx(relative, abs=0.05)
+        )
+        checked += 1
+    truth_env.close()
+    assert checked > 50
+
+
+def test_a_lane_change_moves_one_lane_and_edges_are_masked(truth_env):
+    observation, _ = truth_env.reset(seed=0, options={"route": 0})
+    lanes = truth_env._episode.route.lanes
+    start = truth_env.backend.ego().lane
+    _, _, _, _, info = truth_env.step(action(LEFT))
+    assert not info["masked_action"]
+    mask_during = truth_env.action_mask()
+    assert mask_during[LEFT] == 0 and mask_during[RIGHT] == 0  # not settled yet
+    for _ in range(80):  # 4 s
+        observation, *_ = truth_env.step(action())
+    assert truth_env.backend.ego().lane == start + 1
+    assert observation["action_mask"][KEEP] == 1
+    # drive to the leftmost lane; another change left is then masked and kept
+    for _ in range(lanes):
+        for _ in range(80):
+            observation, *_ = truth_env.step(action(LEFT if _ == 0 else KEEP))
+    assert truth_env.backend.ego().lane == lanes - 1
+    assert observation["action_mask"][LEFT] == 0
+    _, _, _, _, info = truth_env.step(action(LEFT))
+    assert info["masked_action"] is True
+
+
+def test_collision_terminates_and_the_episode_reports_it(tmp_path):
+    env = DrivingEnv(
+        {
+            "routes": {**ROUTES, "bands": ["high"], "duration_s": 30.0},
+            "perception": {"mode": "ground_truth"},
+        },
+        cache_dir=tmp_path,
+    )
+    try:
+        env.reset(seed=0)
+        for _ in range(600):
+            _, reward, terminated, truncated, info = env.step(action(accel=1.0))
+            if terminated or truncated:
+                break
+        assert terminated and not truncated
+        assert info["rewards"]["collision"] == -1.0 and reward < -5.0
+        assert info["episode"]["collided"] and info["episode"]["collisions"] == 1
+    finally:
+        env.close()
+
+
+def test_truncation_at_the_route_end_and_metrics(truth_env):
+    truth_env.reset(seed=0, options={"route": 1})
+    steps = 0
+    while True:
+        _, _, terminated, truncated, info = truth_env.step(action())
+        steps += 1
+        if terminated or truncated:
+            break
+    assert truncated and not terminated
+    assert steps == round(ROUTES["duration_s"] / truth_env.period_s)
+    episode = info["episode"]
+    assert episode["steps"] == steps and episode["collisions"] == 0
+    # SUMO's battery device and the distance driven give Ene-D
+    assert episode["ene_d"] == pytest.approx(
+        episode["energy_wh"] / 1000.0 / episode["distance_km"] * 100.0
+    )
+    assert 0.0 <= episode["ttc_r"] <= 100.0 and episode["vel"] > 0.0
+    assert set(info["rewards"]) == {
+        "safety",
+        "efficiency",
+        "comfort",
+        "impact",
+        "lane_centre",
+        "collision",
+    }
+
+
+def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
+    settings = {
+        "routes": {**ROUTES, "bands": ["medium"]},
+        "perception": {
+            "mode": "emulated",
+            "configurations": [{"model": "sparsebev", "skip": 4, "interpolation": "linear"}],
+        },
+    }
+    env = DrivingEnv(settings, cache_dir=tmp_path)
+    differences = []
+    try:
+        env.reset(seed=0, options={"route": 0})
+        for _ in range(40):
+            observation, *_ = env.step(action())
+            ego = env.backend.ego()
+            frame = snapshot(env.world.sensor, env.backend.time_s, ego, env.backend.neighbours())
+            truth = env._observation(ego, ground_truth(frame), 0.0)["observation"]
+            differences.append(np.abs(observation["observation"] - truth)[len(EGO_FEATURES) :])
+        # frames 0 (reset) to 40: the detector runs on every fifth (skip 4)
+        assert env._stream.runs == 9
+        assert env._stream.flops == pytest.approx(9 * env._stream.flops_per_run)
+    finally:
+        env.close()
+    assert np.mean(differences) > 1e-3  # detector errors, misses and ghosts show
