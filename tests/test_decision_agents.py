@@ -14,7 +14,6 @@ from enead.decision.agents.rule import RuleDriver, RuleSettings
 from enead.decision.module import DecisionModule, NonFiniteError
 from enead.decision.wrappers import check_spaces, prepare, to_torchrl
 
-
 ONE_PARAMETER = {"exploration": {"noise_start": [0.3], "noise_end": [0.05]}}
 
 

@@ -16,9 +16,9 @@ decision:
     perception:
       mode: emulated
   training:
-    total_frames: 60000
+    total_frames: 150000
     frames_per_batch: 100
     updates_per_frame: 0.5
-    warmup_frames: 5000
+    warmup_frames: 10000
     learn_start: 1000
   eval_workers: 2

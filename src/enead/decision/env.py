@@ -82,8 +82,9 @@ class PerceptionSettings:
 class EnvSettings:
     backend: str = spec("sumo", help="simulator", choices=list(BACKENDS))
     decision_period_s: float = spec(
-        0.05,
-        help="one action per this: one 20 Hz frame (AUTO's interval: 0.1 s)",
+        0.1,
+        help="one action per this (AUTO's interval; perception still runs at 20 Hz, and "
+        "gamma 0.9 then looks about 1 s ahead)",
         unit="s",
         exclusive_min=0.0,
         max=2.0,

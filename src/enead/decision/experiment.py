@@ -33,11 +33,17 @@ CONFIG_KEY = "decision"
 
 @dataclass
 class TrainingSettings:
-    total_frames: int = spec(60_000, help="environment steps of training", min=0)
+    total_frames: int = spec(150_000, help="environment steps of training", min=0)
     frames_per_batch: int = spec(100, help="steps collected per training step", min=1)
     updates_per_frame: float = spec(0.5, help="gradient updates per collected step", min=0.0)
     warmup_frames: int = spec(5_000, help="first steps driven by the rule driver", min=0)
     learn_start: int = spec(1_000, help="transitions stored before the first update", min=1)
+    collector_process: bool = spec(
+        True, help="step the environment in its own process, beside the learner"
+    )
+    weight_sync_frames: int = spec(
+        1000, help="frames between weight pushes to the collector process", min=1
+    )
     checkpoint_every: int = spec(
         2_000, help="optimizer steps between checkpoints (Lightning's global step)", min=1
     )
@@ -64,6 +70,33 @@ def _env(settings: EnvSettings, split: str, context: RunContext) -> DrivingEnv:
         device=shared["device"],
         cache_dir=context.cfg.paths.cache_dir,
     )
+
+
+class EnvFactory:
+    """A picklable maker of the torchrl training environment, for a worker process."""
+
+    def __init__(self, settings: EnvSettings, context: RunContext) -> None:
+        self.settings = settings
+        self.shared = {k: context.shared[k] for k in ("world", "energy", "perception", "device")}
+        self.cache_dir = str(context.cfg.paths.cache_dir)
+        self.seed = context.seed
+
+    def __call__(self):
+        from enead.decision.wrappers import to_torchrl
+
+        torch.set_num_threads(1)
+        env = DrivingEnv(
+            self.settings,
+            split="train",
+            world=self.shared["world"],
+            energy=self.shared["energy"],
+            zoo=self.shared["perception"],
+            device=self.shared["device"],
+            cache_dir=self.cache_dir,
+        )
+        wrapped = to_torchrl(env)
+        wrapped.set_seed(self.seed)
+        return wrapped
 
 
 def _trainer(context: RunContext, settings: Settings):
@@ -110,9 +143,23 @@ def build_module(settings: Settings, context: RunContext):
     seed = context.seed
 
     def make_collector(policy):
-        env = to_torchrl(_env(settings.env, "train", context))
-        env.set_seed(seed)
-        return Collector(env, policy, frames_per_batch=settings.training.frames_per_batch)
+        frames_per_batch = settings.training.frames_per_batch
+        if not settings.training.collector_process:
+            env = to_torchrl(_env(settings.env, "train", context))
+            env.set_seed(seed)
+            return Collector(env, policy, frames_per_batch=frames_per_batch)
+        # the environment steps in its own process (libsumo: one simulation per process)
+        # while this one learns; weights and the frame count follow after every batch
+        collector = Collector(
+            [EnvFactory(settings.env, context)],
+            policy,
+            backend="process",
+            num_collectors=1,
+            sync=False,
+            frames_per_batch=frames_per_batch,
+        )
+        collector.remote = True
+        return collector
 
     t = settings.training
     return DecisionModule(
@@ -128,6 +175,7 @@ def build_module(settings: Settings, context: RunContext):
         range_m=context.shared["world"].sensor.range_m,
         accel_scale_mps2=settings.env.accel_scale_mps2,
         make_collector=make_collector,
+        weight_sync_frames=t.weight_sync_frames,
     )
 
 
@@ -263,6 +311,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             "updates": module.updates,
             "seconds": time.perf_counter() - started,
             "buffer": len(module.buffer),
+            "collector_restarts": module.collector_restarts,
         }
     acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
     episodes = evaluate(acting, settings, context)

@@ -85,16 +85,41 @@ class _Acting(nn.Module):
 
 
 class _CollectorStream(IterableDataset):
-    """Batches from the collector until the module has seen its total frames."""
+    """Batches from the collector until the module has seen its total frames.
+
+    When the collector's worker process dies (a simulator crash), the collector is rebuilt
+    and collection goes on; the transition waiting for its a_{t+1} is dropped, the event
+    logged and counted (``collector_restarts``), at most ``MAX_RESTARTS`` times.
+    """
+
+    MAX_RESTARTS = 5
 
     def __init__(self, module: DecisionModule) -> None:
         self.module = module
 
     def __iter__(self) -> Iterator[TensorDictBase]:
-        for batch in self.module.collector():
-            yield batch
-            if self.module.frames >= self.module.total_frames:
+        module = self.module
+        iterator = iter(module.collector())
+        while module.frames < module.total_frames:
+            try:
+                batch = next(iterator)
+            except StopIteration:
                 return
+            except Exception as error:  # a dead worker surfaces as a RuntimeError
+                if module.collector_restarts >= self.MAX_RESTARTS:
+                    raise
+                module.collector_restarts += 1
+                log.warning(
+                    "collector failed at frame %d (%s): restarting it (%d of at most %d)",
+                    module.frames,
+                    error,
+                    module.collector_restarts,
+                    self.MAX_RESTARTS,
+                )
+                module.restart_collector()
+                iterator = iter(module.collector())
+                continue
+            yield batch
 
 
 def _as_is(batch):
@@ -117,6 +142,7 @@ class DecisionModule(pl.LightningModule):
         range_m: float = 50.0,
         accel_scale_mps2: float = 3.0,
         make_collector: Callable[[nn.Module], Any] | None = None,
+        weight_sync_frames: int = 1000,
     ) -> None:
         super().__init__()
         self.save_hyperparameters(ignore=["make_collector"])
@@ -160,6 +186,8 @@ class DecisionModule(pl.LightningModule):
             storage=LazyTensorStorage(s.buffer_size), batch_size=s.batch_size
         )
         self.updates = 0
+        self.collector_restarts = 0
+        self.weight_sync_frames, self._synced_at = weight_sync_frames, 0
         self._pending: TensorDictBase | None = None
         self._episode_return = 0.0
         self._collector = None
@@ -173,6 +201,14 @@ class DecisionModule(pl.LightningModule):
         if self._collector is None:
             self._collector = self.make_collector(self.policy)
         return self._collector
+
+    def restart_collector(self) -> None:
+        if self._collector is not None:
+            try:
+                self._collector.shutdown()
+            except Exception as error:  # the worker may be gone already
+                log.debug("collector shutdown after a failure: %s", error)
+        self._collector, self._pending = None, None
 
     def train_dataloader(self):
         return torch.utils.data.DataLoader(
@@ -235,6 +271,7 @@ class DecisionModule(pl.LightningModule):
         if stored is not None:
             self.buffer.extend(stored)
         if self.loss is None or len(self.buffer) < max(self.learn_start, self.settings.batch_size):
+            self._sync_collector()  # the frame count drives the remote exploration schedule
             return None
         actor_optim, critic_optim = self.optimizers()
         updates = max(1, round(batch.numel() * self.updates_per_frame))
@@ -256,6 +293,7 @@ class DecisionModule(pl.LightningModule):
                 self.clip_gradients(actor_optim, self.settings.grad_clip, "norm")
                 actor_optim.step()
             self.loss.soft_update(self.settings.tau)
+        self._sync_collector()
         # logged once per collected batch: Lightning's log() costs about a millisecond
         self.log("train/loss_critic", loss_critic.item(), prog_bar=True)
         self.log("train/td_error_abs", td_error.abs().mean().item())
@@ -264,6 +302,17 @@ class DecisionModule(pl.LightningModule):
         self.log("train/epsilon", self.acting.agent.epsilon())
         self.log("train/frames", float(self.frames), prog_bar=True)
         return None
+
+    def _sync_collector(self) -> None:
+        """Push the weights and the frame count to a collector in another process.
+
+        Every ``weight_sync_frames`` frames, not every batch: a sync costs about as much
+        as collecting 40 steps (measured: 215 -> 124 steps/s when syncing every 100).
+        """
+        remote = self._collector is not None and getattr(self._collector, "remote", False)
+        if remote and self.frames - self._synced_at >= self.weight_sync_frames:
+            self._collector.update_policy_weights_()
+            self._synced_at = self.frames
 
     def _log_episodes(self, batch: TensorDictBase) -> None:
         """Mean return and collision share of the episodes that ended in this batch."""
@@ -285,12 +334,14 @@ class DecisionModule(pl.LightningModule):
     def on_save_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         checkpoint["replay_buffer"] = self.buffer.state_dict()
         checkpoint["updates"] = self.updates
+        checkpoint["collector_restarts"] = self.collector_restarts
         checkpoint["settings"] = asdict(self.settings)
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
         if "replay_buffer" in checkpoint:
             self.buffer.load_state_dict(checkpoint["replay_buffer"])
         self.updates = int(checkpoint.get("updates", 0))
+        self.collector_restarts = int(checkpoint.get("collector_restarts", 0))
 
     def teardown(self, stage: str) -> None:
         if self._collector is not None:

@@ -21,13 +21,13 @@ from enead.decision.agents.losses import MASKED_Q
 
 @dataclass
 class ExplorationSettings:
-    epsilon_start: float = spec(1.0, help="lane-choice epsilon at the start", min=0.0, max=1.0)
-    epsilon_end: float = spec(0.05, help="lane-choice epsilon after annealing", min=0.0, max=1.0)
+    epsilon_start: float = spec(0.5, help="lane-choice epsilon at the start", min=0.0, max=1.0)
+    epsilon_end: float = spec(0.02, help="lane-choice epsilon after annealing", min=0.0, max=1.0)
     noise_start: list[float] = spec(
         [0.3, 0.5], help="parameter noise std at the start (steering, velocity)", min=0.0
     )
     noise_end: list[float] = spec([0.05, 0.1], help="parameter noise std after annealing", min=0)
-    anneal_frames: int = spec(100_000, help="frames over which both anneal", min=1)
+    anneal_frames: int = spec(50_000, help="frames over which both anneal", min=1)
 
 
 def _random_allowed(mask: torch.Tensor) -> torch.Tensor:
