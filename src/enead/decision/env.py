@@ -111,6 +111,13 @@ class EnvSettings:
         2.0, help="how long the rear vehicle is watched after an event", unit="s", min=0.0
     )
     reward: RewardSettings = spec(RewardSettings(), help="the hybrid reward")
+    window_half_length_m: float = spec(
+        150.0,
+        help="traffic simulated within +-this of the ego (3x the sensor range; the "
+        "world's 300 m doubles SUMO's cost at high density)",
+        unit="m",
+        min=100.0,
+    )
     sublane_m: float | None = spec(
         None,
         help="SUMO's sublane resolution for the policy-driven ego; null = one sublane per "
@@ -183,7 +190,15 @@ class DrivingEnv(gym.Env):
         self.backend = _make_backend(
             settings.backend,
             dataclasses.replace(
-                world, lateral_resolution_m=settings.sublane_m or world.road.lane_width_m
+                world,
+                lateral_resolution_m=settings.sublane_m or world.road.lane_width_m,
+                window=dataclasses.replace(
+                    world.window,
+                    half_length_m=settings.window_half_length_m,
+                    spawn_clearance_m=min(
+                        world.window.spawn_clearance_m, settings.window_half_length_m - 70.0
+                    ),
+                ),
             ),
             energy,
             Path(cache_dir),

@@ -119,3 +119,82 @@ class MetricsTable(Callback):
         writer.writerows(rows)
         _atomic_write(sweep_dir / f"{self.name}.csv", buffer.getvalue())
         log.info("table: %s (.md, .csv)", sweep_dir / self.name)
+
+
+class GroupedMetricsTable(MetricsTable):
+    """One row per value of ``group`` (for example the agent): each numeric column as the
+    mean ± standard deviation over that group's jobs (for example training seeds), with the
+    number of jobs; ``reference`` figures are matched by the group's value."""
+
+    def __init__(self, group: str, **kwargs: Any) -> None:
+        super().__init__(**kwargs)
+        self.group = group
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        if not sweep_dir.is_dir():
+            return
+        header, rows = grouped(
+            sweep_dir, self.group, self.columns, self.reference, self.reference_columns
+        )
+        lines = [f"# {self.title or self.name}", ""]
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        lines += ["| " + " | ".join(row) + " |" for row in rows]
+        if self.note:
+            lines += ["", self.note]
+        _atomic_write(sweep_dir / f"{self.name}.md", "\n".join(lines) + "\n")
+        buffer = io.StringIO()
+        writer = csv.writer(buffer)
+        writer.writerow(header)
+        writer.writerows(rows)
+        _atomic_write(sweep_dir / f"{self.name}.csv", buffer.getvalue())
+        log.info("table: %s (.md, .csv)", sweep_dir / self.name)
+
+
+def grouped(
+    sweep_dir: Path,
+    group: str,
+    columns: list[dict[str, Any]],
+    reference: dict[str, dict[str, Any]] | None = None,
+    reference_columns: list[dict[str, Any]] | None = None,
+) -> tuple[list[str], list[list[str]]]:
+    """Header and rows of the grouped table (see :class:`GroupedMetricsTable`)."""
+    import statistics
+
+    jobs = sorted(
+        (p for p in sweep_dir.iterdir() if p.is_dir() and p.name.isdigit()),
+        key=lambda p: int(p.name),
+    )
+    groups: dict[str, list[dict[str, Any]]] = {}
+    failed = []
+    for job in jobs:
+        path = job / "metrics.json"
+        if not path.is_file():
+            failed.append(job.name)
+            continue
+        metrics = json.loads(path.read_text())
+        groups.setdefault(str(_value(metrics, group)), []).append(metrics)
+    header = [group, "runs"] + [c["header"] for c in columns]
+    header += [c["header"] for c in reference_columns or []]
+    rows = []
+    for name, members in groups.items():
+        row = [name, str(len(members))]
+        for column in columns:
+            values = [_value(m, column["key"]) for m in members]
+            numbers = [v for v in values if isinstance(v, int | float) and not isinstance(v, bool)]
+            if not numbers:
+                row.append("-")
+                continue
+            mean = statistics.fmean(numbers)
+            cell = _format(mean, column)
+            if len(numbers) > 1:
+                cell += " ± " + _format(statistics.stdev(numbers), column)
+            row.append(cell)
+        published = (reference or {}).get(name, {})
+        row += [_format(published.get(c["key"]), c) for c in reference_columns or []]
+        rows.append(row)
+    if failed:
+        rows.append(
+            [f"jobs {', '.join(failed)}: failed (no metrics.json)"] + [""] * (len(header) - 1)
+        )
+    return header, rows

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -50,32 +51,34 @@ class RuleDriver(nn.Module):
         self.params = params
 
     def idm(self, v, v0, gap, leader_speed):
-        """IDM acceleration; ``gap`` inf (no leader) gives the free-road term."""
+        """IDM acceleration; ``gap`` inf (no leader) gives the free-road term (numpy)."""
         s = self.settings
-        free = 1.0 - (v / v0.clamp(min=0.1)) ** 4
-        dv = v - leader_speed
-        wanted = s.min_gap_m + (
-            v * s.time_headway_s
-            + v * dv / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2))
-        ).clamp(min=0.0)
-        interaction = torch.where(
-            torch.isinf(gap), torch.zeros_like(gap), (wanted / gap.clamp(min=0.1)) ** 2
+        v, v0, gap, leader_speed = (
+            np.asarray(x, dtype=np.float64) for x in (v, v0, gap, leader_speed)
         )
+        free = 1.0 - (v / np.maximum(v0, 0.1)) ** 4
+        wanted = s.min_gap_m + np.maximum(
+            0.0,
+            v * s.time_headway_s
+            + v * (v - leader_speed) / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2)),
+        )
+        with np.errstate(invalid="ignore"):
+            interaction = np.where(np.isinf(gap), 0.0, (wanted / np.maximum(gap, 0.1)) ** 2)
         return s.max_accel_mps2 * (free - interaction)
 
     @torch.no_grad()
     def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        # numpy inside: a policy step is a few dozen scalar operations, where torch's
+        # per-operation overhead would dominate
+        obs = np.asarray(observation, dtype=np.float64)
+        mask = np.asarray(action_mask).astype(bool)
         ego = len(EGO_FEATURES)
-        v0 = observation[..., EGO_FEATURES.index("speed_limit")] * SPEED_LIMIT_SCALE_MPS
-        v = observation[..., 0] * v0
-        cars = observation[..., ego:].unflatten(-1, (len(SLOTS), len(VEHICLE_FEATURES)))
+        v0 = obs[..., EGO_FEATURES.index("speed_limit")] * SPEED_LIMIT_SCALE_MPS
+        v = obs[..., 0] * v0
+        cars = obs[..., ego:].reshape(obs.shape[:-1] + (len(SLOTS), len(VEHICLE_FEATURES)))
         normalised_gap = cars[..., 0]
-        gap = torch.where(
-            normalised_gap.abs() >= 1.0,
-            torch.full_like(normalised_gap, math.inf),
-            normalised_gap.abs() * self.range_m,
-        )
-        speed = v.unsqueeze(-1) + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
+        gap = np.where(np.abs(normalised_gap) >= 1.0, np.inf, np.abs(normalised_gap) * self.range_m)
+        speed = v[..., None] + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
         slot = {name: i for i, name in enumerate(SLOTS)}
 
         def follow(side):  # the ego's acceleration behind the front vehicle of a lane
@@ -84,27 +87,25 @@ class RuleDriver(nn.Module):
 
         own = follow("own")
         s = self.settings
-        best_gain = torch.full_like(v, -math.inf)
-        lane = torch.ones_like(v, dtype=torch.long)  # keep
+        best_gain = np.full(v.shape, -np.inf)
+        lane = np.ones(v.shape, dtype=np.int64)  # keep
         ego_length = EGO_SIZE_M[0]
+        accel = {1: own}
         for choice, side, bias in ((0, "left", 0.0), (2, "right", s.keep_right_mps2)):
             front, rear = slot[f"{side}_front"], slot[f"{side}_rear"]
-            new = follow(side)
+            new = accel[choice] = follow(side)
             follower_speed = speed[..., rear]
             follower_new = self.idm(follower_speed, v0, gap[..., rear], v)
             behind_front = gap[..., rear] + ego_length + gap[..., front]
             follower_old = self.idm(follower_speed, v0, behind_front, speed[..., front])
             gain = new - own + s.politeness * (follower_new - follower_old) + bias
             safe = follower_new > -s.safe_decel_mps2
-            ok = action_mask[..., choice].bool() & safe & (gain > s.threshold_mps2)
-            better = ok & (gain > best_gain)
-            lane = torch.where(better, torch.full_like(lane, choice), lane)
-            best_gain = torch.where(better, gain, best_gain)
-        accel = torch.gather(
-            torch.stack([follow("left"), own, follow("right")], dim=-1), -1, lane.unsqueeze(-1)
-        ).squeeze(-1)
-        command = (accel / self.accel_scale).clamp(-1.0, 1.0)
-        params = torch.zeros(v.shape + (3, self.params))
-        params[..., 1] = command.unsqueeze(-1)  # velocity change, in every choice's slot
+            better = mask[..., choice] & safe & (gain > s.threshold_mps2) & (gain > best_gain)
+            lane = np.where(better, choice, lane)
+            best_gain = np.where(better, gain, best_gain)
+        chosen = np.choose(lane, [accel[0], accel[1], accel[2]])
+        command = np.clip(chosen / self.accel_scale, -1.0, 1.0)
+        params = np.zeros(v.shape + (3, self.params), dtype=np.float32)
+        params[..., 1] = command[..., None]  # velocity change, in every choice's slot
         # steering stays 0: the target lane's centre
-        return lane, params
+        return torch.as_tensor(lane), torch.as_tensor(params)
