@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import signal
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -44,6 +47,30 @@ class ParamTarget(gym.Env):
         return self.state, reward, True, False, {}
 
 
+def toy_module(agent: dict, **overrides) -> DecisionModule:
+    """A DecisionModule for ParamTarget's shapes (2 observations, K = 2, P = 1)."""
+    sizes = {
+        "total_frames": 10,
+        "frames_per_batch": 50,
+        "updates_per_frame": 1.0,
+        "warmup_frames": 0,
+        "learn_start": 1,
+    }
+    return DecisionModule({**ONE_PARAMETER, **agent}, 2, 2, 1, **{**sizes, **overrides})
+
+
+def fit(module: DecisionModule, root=None) -> DecisionModule:
+    pl.Trainer(
+        max_epochs=1,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        default_root_dir=root,
+    ).fit(module)
+    return module
+
+
 def train(agent: dict, frames: int, tmp_path=None, seed: int = 0) -> DecisionModule:
     from torchrl.collectors import Collector
 
@@ -54,36 +81,17 @@ def train(agent: dict, frames: int, tmp_path=None, seed: int = 0) -> DecisionMod
         env.set_seed(seed)
         return Collector(env, policy, frames_per_batch=50)
 
-    module = DecisionModule(
+    module = toy_module(
         {
-            "exploration": {
-                "anneal_frames": frames // 2,
-                "noise_start": [0.3],
-                "noise_end": [0.05],
-            },
+            "exploration": {"anneal_frames": frames // 2, **ONE_PARAMETER["exploration"]},
             "batch_size": 64,
             **agent,
         },
-        2,
-        2,
-        1,
         total_frames=frames,
-        frames_per_batch=50,
-        updates_per_frame=1.0,
-        warmup_frames=0,
         learn_start=200,
         make_collector=make_collector,
     )
-    trainer = pl.Trainer(
-        max_epochs=1,
-        logger=False,
-        enable_checkpointing=False,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-        default_root_dir=tmp_path,
-    )
-    trainer.fit(module)
-    return module
+    return fit(module, tmp_path)
 
 
 def greedy_return(module: DecisionModule, episodes: int = 300) -> float:
@@ -130,17 +138,7 @@ def test_agents_learn_a_second_parameterized_task(agent, floor):
 
 
 def test_transitions_carry_the_next_executed_parameters_across_batches():
-    module = DecisionModule(
-        {"name": "enead", "target_penalty": 0.4, **ONE_PARAMETER},
-        2,
-        2,
-        1,
-        total_frames=10,
-        frames_per_batch=3,
-        updates_per_frame=1.0,
-        warmup_frames=0,
-        learn_start=1,
-    )
+    module = toy_module({"name": "enead", "target_penalty": 0.4}, frames_per_batch=3)
 
     def chunk(first: int, done_at: set[int]) -> TensorDict:
         n = 3
@@ -174,17 +172,7 @@ def test_transitions_carry_the_next_executed_parameters_across_batches():
 
 
 def test_non_finite_observations_stop_training_naming_them():
-    module = DecisionModule(
-        {"name": "pdqn", **ONE_PARAMETER},
-        2,
-        2,
-        1,
-        total_frames=10,
-        frames_per_batch=2,
-        updates_per_frame=1.0,
-        warmup_frames=0,
-        learn_start=1,
-    )
+    module = toy_module({"name": "pdqn"}, frames_per_batch=2)
     bad = TensorDict(
         {
             "observation": torch.tensor([[0.0, float("nan")], [0.0, 0.0]]),
@@ -227,3 +215,57 @@ def test_idm_matches_highway_envs_idm():
             torch.tensor(leader_speed),
         )
         assert float(ours) == pytest.approx(theirs, rel=1e-4), (ego_speed, leader_speed)
+
+
+class CrashingOnce(ParamTarget):
+    """ParamTarget whose process dies (SIGKILL, as a simulator segfault would) once."""
+
+    def __init__(self, marker: str) -> None:
+        super().__init__()
+        self.marker, self.steps = marker, 0
+
+    def step(self, action):
+        self.steps += 1
+        if self.steps == 120 and not os.path.exists(self.marker):
+            open(self.marker, "w").close()
+            os.kill(os.getpid(), signal.SIGKILL)
+        return super().step(action)
+
+
+class _CrashingFactory:
+    def __init__(self, marker: str) -> None:
+        self.marker = marker
+
+    def __call__(self):
+        return to_torchrl(CrashingOnce(self.marker))
+
+
+def test_a_dead_collector_worker_is_restarted_and_training_goes_on(tmp_path):
+    from torchrl.collectors import Collector
+
+    marker = str(tmp_path / "crashed")
+
+    def make_collector(policy):
+        collector = Collector(
+            [_CrashingFactory(marker)],
+            policy,
+            backend="process",
+            num_collectors=1,
+            sync=False,
+            frames_per_batch=50,
+        )
+        collector.remote = True
+        return collector
+
+    module = toy_module(
+        {"name": "pdqn", "batch_size": 32},
+        total_frames=400,
+        updates_per_frame=0.2,
+        learn_start=50,
+        make_collector=make_collector,
+        weight_sync_frames=100,
+    )
+    fit(module, tmp_path)
+    assert os.path.exists(marker)  # the worker did die
+    assert module.collector_restarts == 1
+    assert module.frames >= 400

@@ -185,9 +185,11 @@ def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
             frame = snapshot(env.world.sensor, env.backend.time_s, ego, env.backend.neighbours())
             truth = env._observation(ego, ground_truth(frame), 0.0)["observation"]
             differences.append(np.abs(observation["observation"] - truth)[len(EGO_FEATURES) :])
-        # frames 0 (reset) to 40: the detector runs on every fifth (skip 4)
-        assert env._stream.runs == 9
-        assert env._stream.flops == pytest.approx(9 * env._stream.flops_per_run)
+        # frame 0 (reset), then the frames of 40 steps: the detector runs on every fifth
+        frames = 1 + 40 * env.frames_per_step
+        runs = -(-frames // 5)
+        assert env._stream.runs == runs
+        assert env._stream.flops == pytest.approx(runs * env._stream.flops_per_run)
     finally:
         env.close()
     assert np.mean(differences) > 1e-3  # detector errors, misses and ghosts show

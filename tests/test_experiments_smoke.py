@@ -27,10 +27,20 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
     assert metrics["smoke"] is True and metrics["experiment"]
 
 
-@pytest.mark.parametrize("name", available_sweeps())
+# recipes of many jobs (decision_agents: 5 agents x 3 seeds) take minutes even at CI size
+SLOW_RECIPES = {"decision_agents"}
+
+
+@pytest.mark.parametrize(
+    "name",
+    [
+        pytest.param(n, marks=pytest.mark.slow) if n in SLOW_RECIPES else n
+        for n in available_sweeps()
+    ],
+)
 def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
     done = run_cli(
-        "-m", "enead.sweep", name, "+smoke=ci", f"hydra.sweep.dir={tmp_path}", timeout=300
+        "-m", "enead.sweep", name, "+smoke=ci", f"hydra.sweep.dir={tmp_path}", timeout=900
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     jobs = sorted(p for p in tmp_path.iterdir() if p.is_dir())

@@ -111,7 +111,7 @@ def _trainer(context: RunContext, settings: Settings):
         context.on_close(lambda logger=logger: logger.finalize("finished"))
     checkpoints = context.output_dir / "checkpoints"
     trainer = pl.Trainer(
-        max_epochs=1,
+        max_epochs=-1,  # the module stops at its frame budget
         logger=loggers,
         default_root_dir=context.output_dir,
         callbacks=[
@@ -305,7 +305,9 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     if settings.agent.learns and settings.training.total_frames > 0:
         trainer, last = _trainer(context, settings)
         started = time.perf_counter()
-        trainer.fit(module, ckpt_path=str(last) if last.is_file() else None)
+        if last.is_file():
+            module.resume_from(last)
+        trainer.fit(module)
         trained = {
             "frames": module.frames,
             "updates": module.updates,

@@ -259,7 +259,22 @@ class DecisionModule(pl.LightningModule):
             ),
         ]
 
+    def on_train_start(self) -> None:
+        self._stop_when_done()
+
+    def _stop_when_done(self) -> None:
+        # the frame budget, not an epoch count, ends training: a rerun with a larger budget
+        # resumes past the end of the earlier run's epoch
+        if self.frames >= self.total_frames:
+            self.trainer.should_stop = True
+
     def training_step(self, batch: TensorDictBase, batch_index: int):
+        try:
+            return self._train_on(batch)
+        finally:
+            self._stop_when_done()
+
+    def _train_on(self, batch: TensorDictBase):
         frame = self.frames
         for name in ("observation", ("next", "observation"), ("next", "reward")):
             check_finite(str(name), batch[name], frame)
@@ -342,6 +357,28 @@ class DecisionModule(pl.LightningModule):
             self.buffer.load_state_dict(checkpoint["replay_buffer"])
         self.updates = int(checkpoint.get("updates", 0))
         self.collector_restarts = int(checkpoint.get("collector_restarts", 0))
+
+    def resume_from(self, path) -> None:
+        """Networks, targets, frame count, updates, replay buffer and optimiser states of a
+        checkpoint; training then goes on to this module's frame budget.
+
+        Restored here rather than through ``Trainer.fit(ckpt_path=...)``: the budget is
+        frames, not Lightning's epochs and steps, so only the module's own state matters.
+        """
+        checkpoint = torch.load(path, map_location="cpu", weights_only=False)
+        self.load_state_dict(checkpoint["state_dict"])
+        self.on_load_checkpoint(checkpoint)
+        self._optimizer_states = checkpoint.get("optimizer_states")
+        log.info("resuming from %s at frame %d (%d updates)", path, self.frames, self.updates)
+
+    def on_fit_start(self) -> None:
+        states = getattr(self, "_optimizer_states", None)
+        if states:
+            optimizers = self.optimizers()
+            optimizers = optimizers if isinstance(optimizers, list) else [optimizers]
+            for optimizer, state in zip(optimizers, states, strict=True):
+                optimizer.load_state_dict(state)
+            self._optimizer_states = None
 
     def teardown(self, stage: str) -> None:
         if self._collector is not None:

@@ -1,0 +1,52 @@
+"""`+experiment=decision` as a user runs it: metrics.json, resume, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from .conftest import run_cli
+
+pytestmark = pytest.mark.sumo
+
+
+def run(directory, *overrides: str):
+    return run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=decision",
+        "+smoke=ci",
+        f"hydra.run.dir={directory}",
+        *overrides,
+        timeout=300,
+    )
+
+
+def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
+    first = run(tmp_path)
+    assert first.returncode == 0, first.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["emulated"] is True and metrics["agent"] == "enead"
+    for scope in [metrics["test"]["overall"], *metrics["test"]["bands"].values()]:
+        assert {"ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p"} <= set(scope)
+    assert len(metrics["episodes"]) == metrics["test"]["overall"]["episodes"]
+    assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
+    assert (tmp_path / "decision.png").is_file()
+    frames, updates = metrics["training"]["frames"], metrics["training"]["updates"]
+
+    # +smoke=ci's sizes are merged last, so the larger budget goes into them
+    again = run(tmp_path, "ci_sizes.decision.training.total_frames=1200")
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "resuming from" in again.stderr + again.stdout
+    resumed = json.loads((tmp_path / "metrics.json").read_text())["training"]
+    assert resumed["frames"] >= 1200 > frames
+    assert resumed["updates"] > updates  # it went on from the stored updates and buffer
+    assert resumed["buffer"] > frames
+
+
+def test_an_unknown_agent_lists_the_choices(tmp_path):
+    done = run(tmp_path, "agent=dqn")
+    assert done.returncode != 0
+    message = done.stderr + done.stdout
+    assert "agent" in message and "enead" in message and "pddpg" in message
