@@ -91,7 +91,7 @@ class HybridAction(ActionType):
         pass
 
     def get_available_actions(self):
-        raise NotImplementedError("a hybrid action has no finite list of actions")
+        raise TypeError("a hybrid action has no finite list of actions (discrete types do)")
 
 
 class HybridHighwayEnv(HighwayEnv):
