@@ -59,8 +59,7 @@ class Settings:
     threads: int = spec(1, help="torch CPU threads of the learner", min=1, max=64)
 
 
-def _env(settings: EnvSettings, split: str, context: RunContext) -> DrivingEnv:
-    shared = context.shared
+def _make_env(settings: EnvSettings, split: str, shared: dict, cache_dir) -> DrivingEnv:
     return DrivingEnv(
         settings,
         split=split,
@@ -68,8 +67,12 @@ def _env(settings: EnvSettings, split: str, context: RunContext) -> DrivingEnv:
         energy=shared["energy"],
         zoo=shared["perception"],
         device=shared["device"],
-        cache_dir=context.cfg.paths.cache_dir,
+        cache_dir=cache_dir,
     )
+
+
+def _env(settings: EnvSettings, split: str, context: RunContext) -> DrivingEnv:
+    return _make_env(settings, split, context.shared, context.cfg.paths.cache_dir)
 
 
 class EnvFactory:
@@ -85,15 +88,7 @@ class EnvFactory:
         from enead.decision.wrappers import to_torchrl
 
         torch.set_num_threads(1)
-        env = DrivingEnv(
-            self.settings,
-            split="train",
-            world=self.shared["world"],
-            energy=self.shared["energy"],
-            zoo=self.shared["perception"],
-            device=self.shared["device"],
-            cache_dir=self.cache_dir,
-        )
+        env = _make_env(self.settings, "train", self.shared, self.cache_dir)
         wrapped = to_torchrl(env)
         wrapped.set_seed(self.seed)
         return wrapped
@@ -204,15 +199,7 @@ def _init_eval(arguments: tuple) -> None:
     global _eval_env
     settings, split, shared, cache_dir = arguments
     torch.set_num_threads(1)
-    _eval_env = DrivingEnv(
-        settings,
-        split=split,
-        world=shared["world"],
-        energy=shared["energy"],
-        zoo=shared["perception"],
-        device=shared["device"],
-        cache_dir=cache_dir,
-    )
+    _eval_env = _make_env(settings, split, shared, cache_dir)
 
 
 def _eval_route(job: tuple) -> dict[str, Any]:

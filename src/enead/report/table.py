@@ -107,6 +107,10 @@ class MetricsTable(Callback):
         header, rows = tabulate(
             sweep_dir, self.columns, self.key, self.reference, self.reference_columns
         )
+        self.write(sweep_dir, header, rows)
+
+    def write(self, sweep_dir: Path, header: list[str], rows: list[list[str]]) -> None:
+        """``<name>.md`` (title, table, note) and ``<name>.csv`` in the sweep dir."""
         lines = [f"# {self.title or self.name}", ""] if self.title or self.name else []
         lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
         lines += ["| " + " | ".join(row) + " |" for row in rows]
@@ -137,18 +141,7 @@ class GroupedMetricsTable(MetricsTable):
         header, rows = grouped(
             sweep_dir, self.group, self.columns, self.reference, self.reference_columns
         )
-        lines = [f"# {self.title or self.name}", ""]
-        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-        lines += ["| " + " | ".join(row) + " |" for row in rows]
-        if self.note:
-            lines += ["", self.note]
-        _atomic_write(sweep_dir / f"{self.name}.md", "\n".join(lines) + "\n")
-        buffer = io.StringIO()
-        writer = csv.writer(buffer)
-        writer.writerow(header)
-        writer.writerows(rows)
-        _atomic_write(sweep_dir / f"{self.name}.csv", buffer.getvalue())
-        log.info("table: %s (.md, .csv)", sweep_dir / self.name)
+        self.write(sweep_dir, header, rows)
 
 
 def grouped(
