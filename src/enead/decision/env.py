@@ -448,7 +448,7 @@ class DrivingEnv(gym.Env):
         }
         if terminated or truncated:
             self.last_episode = episode.metrics.finish(
-                self.backend.energy_wh() if hasattr(self.backend, "energy_wh") else None,
+                self.backend.energy_wh(),
                 self._stream.flops if self._stream is not None else 0.0,
                 self.device,
             )

@@ -35,8 +35,9 @@ def _flat(params: torch.Tensor) -> torch.Tensor:
     return params.flatten(-2)  # (..., K, P) -> (..., K * P)
 
 
-class PDQNLoss(LossModule):
-    """P-DQN (Xiong et al. 2018) with EneAD's and RP-DQN's regularisers as options."""
+class _ActorCriticLoss(LossModule):
+    """What P-DQN and P-DDPG share: functional actor and critic with targets, their calls
+    under given parameters, the soft target update and the loss TensorDict."""
 
     actor_network: nn.Module
     value_network: nn.Module
@@ -44,6 +45,46 @@ class PDQNLoss(LossModule):
     value_network_params: TensorDictParams
     target_actor_network_params: TensorDictParams
     target_value_network_params: TensorDictParams
+
+    def __init__(self, actor: nn.Module, critic: nn.Module, gamma: float) -> None:
+        super().__init__()
+        self.convert_to_functional(actor, "actor_network", create_target_params=True)
+        self.convert_to_functional(critic, "value_network", create_target_params=True)
+        self.gamma = gamma
+
+    def _actor(self, params: TensorDictParams, observation: torch.Tensor) -> torch.Tensor:
+        with params.to_module(self.actor_network):
+            return self.actor_network(observation)
+
+    def _critic(self, params, observation: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        with params.to_module(self.value_network):
+            return self.value_network(observation, x)
+
+    @torch.no_grad()
+    def soft_update(self, tau: float) -> None:
+        """theta' <- theta' + tau (theta - theta'), for actor and critic targets."""
+        for online, target in (
+            (self.actor_network_params, self.target_actor_network_params),
+            (self.value_network_params, self.target_value_network_params),
+        ):
+            torch._foreach_lerp_(
+                list(target.values(True, True)), list(online.values(True, True)), tau
+            )
+
+    def forward(self, batch: TensorDictBase) -> TensorDict:
+        loss_critic, td_error = self.loss_critic(batch)
+        return TensorDict(
+            {
+                "loss_critic": loss_critic,
+                "loss_actor": self.loss_actor(batch),
+                "td_error_abs": td_error.abs().mean(),
+            },
+            [],
+        )
+
+
+class PDQNLoss(_ActorCriticLoss):
+    """P-DQN (Xiong et al. 2018) with EneAD's and RP-DQN's regularisers as options."""
 
     def __init__(
         self,
@@ -54,18 +95,8 @@ class PDQNLoss(LossModule):
         target_penalty: float = 0.0,
         actor_regulariser: float = 0.0,
     ) -> None:
-        super().__init__()
-        self.convert_to_functional(actor, "actor_network", create_target_params=True)
-        self.convert_to_functional(critic, "value_network", create_target_params=True)
-        self.gamma, self.beta_1, self.beta_2 = gamma, target_penalty, actor_regulariser
-
-    def _actor(self, params: TensorDictParams, observation: torch.Tensor) -> torch.Tensor:
-        with params.to_module(self.actor_network):
-            return self.actor_network(observation)
-
-    def _critic(self, params, observation: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        with params.to_module(self.value_network):
-            return self.value_network(observation, x)
+        super().__init__(actor, critic, gamma)
+        self.beta_1, self.beta_2 = target_penalty, actor_regulariser
 
     def loss_critic(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         s, k, x_t = batch["observation"], batch["lane"], _flat(batch["params"])
@@ -94,30 +125,8 @@ class PDQNLoss(LossModule):
             loss = loss + self.beta_2 * (x - _flat(batch["params"])).pow(2).sum(-1).mean()
         return loss
 
-    @torch.no_grad()
-    def soft_update(self, tau: float) -> None:
-        """theta' <- theta' + tau (theta - theta'), for actor and critic targets."""
-        for online, target in (
-            (self.actor_network_params, self.target_actor_network_params),
-            (self.value_network_params, self.target_value_network_params),
-        ):
-            torch._foreach_lerp_(
-                list(target.values(True, True)), list(online.values(True, True)), tau
-            )
 
-    def forward(self, batch: TensorDictBase) -> TensorDict:
-        loss_critic, td_error = self.loss_critic(batch)
-        return TensorDict(
-            {
-                "loss_critic": loss_critic,
-                "loss_actor": self.loss_actor(batch),
-                "td_error_abs": td_error.abs().mean(),
-            },
-            [],
-        )
-
-
-class PDDPGLoss(LossModule):
+class PDDPGLoss(_ActorCriticLoss):
     """P-DDPG (Hausknecht and Stone 2016): DDPG on the collapsed action [scores, params].
 
     critic: y = r + gamma (1 - terminated) Q'(s', mu'(s')); loss (Q(s, a_t) - y)^2
@@ -125,22 +134,8 @@ class PDDPGLoss(LossModule):
     The executed choice is the argmax of the (masked) scores.
     """
 
-    actor_network: nn.Module
-    value_network: nn.Module
-    actor_network_params: TensorDictParams
-    value_network_params: TensorDictParams
-    target_actor_network_params: TensorDictParams
-    target_value_network_params: TensorDictParams
-
     def __init__(self, actor: nn.Module, critic: nn.Module, *, gamma: float) -> None:
-        super().__init__()
-        self.convert_to_functional(actor, "actor_network", create_target_params=True)
-        self.convert_to_functional(critic, "value_network", create_target_params=True)
-        self.gamma = gamma
-
-    _actor = PDQNLoss._actor
-    _critic = PDQNLoss._critic
-    soft_update = PDQNLoss.soft_update
+        super().__init__(actor, critic, gamma)
 
     def loss_critic(self, batch: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         s, a_t = batch["observation"], batch["collapsed_action"]
@@ -159,5 +154,3 @@ class PDDPGLoss(LossModule):
         q = self._critic(self.value_network_params.detach(), s, a).sum(-1)
         (grad,) = torch.autograd.grad(q.sum(), a, retain_graph=True)
         return -(inverting_gradients(grad, a.detach()) * a).sum(-1).mean()
-
-    forward = PDQNLoss.forward
