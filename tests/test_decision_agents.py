@@ -217,6 +217,45 @@ def test_idm_matches_highway_envs_idm():
         assert float(ours) == pytest.approx(theirs, rel=1e-4), (ego_speed, leader_speed)
 
 
+def rule_observation(speed: float, limit: float, **gaps_m: tuple[float, float]) -> torch.Tensor:
+    """An observation with lanes on both sides; ``slot=(gap_m, relative_speed)``, others empty."""
+    from enead.decision.observation import (
+        EGO_FEATURES,
+        RELATIVE_SPEED_SCALE_MPS,
+        SLOT_AHEAD,
+        SLOTS,
+        SPEED_LIMIT_SCALE_MPS,
+    )
+
+    ego = [speed / limit, 0.0, 0.0, 0.0, 1.0, 1.0, limit / SPEED_LIMIT_SCALE_MPS]
+    cars = []
+    for name, ahead in zip(SLOTS, SLOT_AHEAD, strict=True):
+        gap, relative = gaps_m.get(name, (50.0 if ahead else -50.0, 0.0))
+        cars += [gap / 50.0, relative / RELATIVE_SPEED_SCALE_MPS, 0.0]
+    assert len(ego) == len(EGO_FEATURES)
+    return torch.tensor(ego + cars, dtype=torch.float32)
+
+
+def test_mobil_changes_lanes_only_where_it_is_safe():
+    rule = RuleDriver(RuleSettings(), range_m=50.0, accel_scale_mps2=3.0)
+    allowed = torch.ones(3, dtype=torch.int8)
+    slow_leader = {"own_front": (15.0, -8.0), "left_front": (40.0, 0.0)}
+    # a slow leader close ahead, free lanes beside: MOBIL leaves (right first: keep-right bias)
+    lane, _ = rule(rule_observation(25.0, 30.0, **slow_leader), allowed)
+    assert int(lane) == 2
+    # the same with a car alongside on the right (its front gap below 0): left instead
+    lane, _ = rule(rule_observation(25.0, 30.0, **slow_leader, right_front=(-1.3, 0.0)), allowed)
+    assert int(lane) == 0
+    # alongside on both sides: stay and brake; a rear car alongside blocks as well
+    both = {**slow_leader, "right_front": (-1.3, 0.0), "left_rear": (1.0, 0.0)}
+    lane, params = rule(rule_observation(25.0, 30.0, **both), allowed)
+    assert int(lane) == 1 and float(params[1, 1]) < 0.0
+    # a lane where the ego itself would brake beyond b_safe is no way out of a worse one
+    phantom = {"own_front": (1.0, -5.0), "right_front": (3.0, -5.0), "left_front": (2.0, -5.0)}
+    lane, _ = rule(rule_observation(25.0, 30.0, **phantom), allowed)
+    assert int(lane) == 1
+
+
 class CrashingOnce(ParamTarget):
     """ParamTarget whose process dies (SIGKILL, as a simulator segfault would) once."""
 

@@ -172,6 +172,7 @@ def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
         "routes": {**ROUTES, "bands": ["medium"]},
         "perception": {
             "mode": "emulated",
+            "assignment": "draw",
             "configurations": [{"model": "sparsebev", "skip": 4, "interpolation": "linear"}],
         },
     }
@@ -193,3 +194,72 @@ def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
     finally:
         env.close()
     assert np.mean(differences) > 1e-3  # detector errors, misses and ghosts show
+
+
+def test_each_route_runs_its_difficulty_levels_configuration(tmp_path):
+    by_level = [
+        {"model": "sparsebev", "skip": 5, "interpolation": "linear"},
+        {"model": "bevfusion", "skip": 0, "interpolation": "linear"},
+    ]
+    settings = {"routes": ROUTES, "perception": {"mode": "emulated", "by_level": by_level}}
+    env = DrivingEnv(settings, split="test", cache_dir=tmp_path)
+    try:
+        levels = sorted(env.route_level.values())
+        assert levels == [1] * 5 + [2] * 5  # the 10 routes (train and test) cut in halves
+        for index, route in enumerate(env.routes):
+            _, info = env.reset(options={"route": index})
+            assert info["level"] == env.route_level[route.index]
+            assert info["configuration"]["model"] == by_level[info["level"] - 1]["model"]
+            assert env._stream.configuration.skip == by_level[info["level"] - 1]["skip"]
+    finally:
+        env.close()
+
+
+def test_tracking_keeps_the_true_leader_in_view_through_missed_detections(tmp_path):
+    """Against SUMO's truth: how often the real own-lane leader within 40 m is missing from
+    the observation, with and without object permanence, on two dense routes (SparseBEV:
+    about a fifth of those steps without tracking, measured)."""
+    from enead.decision.observation import surroundings
+
+    missing = {}
+    for coast_s in (0.0, 1.0):
+        settings = {
+            "routes": {**ROUTES, "bands": ["high"]},
+            "perception": {
+                "mode": "emulated",
+                "assignment": "draw",
+                "configurations": [{"model": "sparsebev", "skip": 0, "interpolation": "linear"}],
+                "tracking": {"coast_s": coast_s},
+            },
+        }
+        env = DrivingEnv(settings, cache_dir=tmp_path)
+        seen = lost = 0
+        try:
+            for route in range(2):
+                env.reset(seed=route, options={"route": route})
+                done = False
+                while not done:
+                    observation, _, terminated, truncated, _ = env.step(action())
+                    done = terminated or truncated
+                    ego = env.backend.ego()
+                    frame = snapshot(
+                        env.world.sensor, env.backend.time_s, ego, env.backend.neighbours()
+                    )
+                    truth = ground_truth(frame)
+                    slots = surroundings(
+                        truth.translation[:, :2],
+                        truth.size_wlh[:, 1],
+                        truth.velocity[:, 0],
+                        ego.speed_mps,
+                        env.backend.ego_size_lwh[0],
+                        ego.lateral_offset_m,
+                        env.lane_width_m,
+                    )
+                    if slots.gap_m[SLOTS.index("own_front")] < 40.0:
+                        seen += 1
+                        lost += slot(observation["observation"], "own_front", "gap") >= 1.0
+        finally:
+            env.close()
+        assert seen > 50
+        missing[coast_s] = lost / seen
+    assert missing[1.0] < 0.5 * missing[0.0], missing

@@ -15,6 +15,17 @@ def test_runs_built_stages_caches_them_and_lists_the_rest(tmp_path, capsys):
     for stage in built:
         metrics = json.loads((tmp_path / "smoke" / stage.name / "metrics.json").read_text())
         assert metrics["smoke"] is True
+    # the tuning stage's dictionary reads back as one configuration per level, for the zoo
+    from enead.config import compose_groups
+    from enead.perception.configuration import Configuration
+    from enead.tuning.dictionary import configurations_by_level
+
+    dictionary = next((tmp_path / "smoke" / "tuning").rglob("dictionary.yaml"))
+    zoo = compose_groups("perception")[1]["perception"]
+    by_level = configurations_by_level(dictionary, 0.74)
+    assert len(by_level) == 2  # +smoke=ci tunes two levels
+    for knobs in by_level:
+        Configuration.from_knobs(knobs, zoo)
     report = (tmp_path / "smoke" / "report.md").read_text()
     for stage in STAGES:
         expected = "done" if stage in built else "not built yet"

@@ -15,6 +15,7 @@ decision:
     routes: {count: 55, duration_s: 40.0}   # the paper's 55 routes, 4:1 train/test
     perception:
       mode: emulated
+      tracking: {coast_s: 1.0}   # object permanence through missed detections; 0 = off
   training:
     total_frames: 150000
     frames_per_batch: 100

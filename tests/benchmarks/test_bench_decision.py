@@ -18,12 +18,26 @@ pytestmark = [pytest.mark.benchmark, pytest.mark.sumo]
 STEPS = 200
 
 
-@pytest.fixture(scope="module", params=["emulated", "ground_truth"])
+PERCEPTION = {
+    # the detector on every frame (level 3-4's configuration): the most perception work
+    "emulated": {
+        "mode": "emulated",
+        "assignment": "draw",
+        "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
+    },
+    "ground_truth": {"mode": "ground_truth"},
+}
+
+
+@pytest.fixture(
+    scope="module", params=[("emulated", 1.0), ("emulated", 0.0), ("ground_truth", 0.0)]
+)
 def env(request, tmp_path_factory):
+    mode, coast_s = request.param
     env = DrivingEnv(
         {
             "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {"mode": request.param},
+            "perception": {**PERCEPTION[mode], "tracking": {"coast_s": coast_s}},
         },
         cache_dir=tmp_path_factory.mktemp("cache"),
     )

@@ -8,10 +8,12 @@ held over the decision period. A lane change is allowed when the target lane exi
 ego has settled in its current target (``action_mask``; a masked choice is executed as keep
 and reported in ``info["masked_action"]``).
 
-Observation: ``Dict(observation=Box(24), action_mask=MultiBinary(3))``; the layout is in
+Observation: ``Dict(observation=Box(25), action_mask=MultiBinary(3))``; the layout is in
 enead.decision.observation. By default the six surrounding vehicles come from the perception
-emulators running a configuration at 20 Hz (key frames, interpolated skipped frames,
-detector errors, misses, ghosts; every number emulated); ``perception.mode=ground_truth``
+emulators running the route's configuration at 20 Hz (key frames, interpolated skipped
+frames, detector errors, misses, ghosts; every number emulated), linked into tracks that
+coast through short runs of misses (enead.perception.tracking); the configuration is the
+route's difficulty level's (``perception.assignment``); ``perception.mode=ground_truth``
 switches to the simulator's truth. Reward and metrics always use the truth.
 
 Per step ``info`` holds ``rewards`` (each term), ``executed_params`` (the parameters as
@@ -45,6 +47,7 @@ from enead.decision.reward import RewardSettings, reward_terms, total
 from enead.perception.configuration import Configuration
 from enead.perception.emulator import ground_truth
 from enead.perception.nds import Boxes
+from enead.perception.tracking import ObjectTracker, TrackingSettings
 from enead.utils.run import stream_seed
 from enead.world.clip import snapshot
 from enead.world.scenario import ScenarioSetSettings, ScenarioSpec, draw_scenarios
@@ -57,25 +60,56 @@ LEFT, KEEP, RIGHT = range(3)
 PERCEPTION_MODES = ("emulated", "ground_truth")
 
 
+ASSIGNMENTS = ("level", "draw")
+_A6 = [  # EneAD's answers at A6 = 0.74 for levels 1-4, from the full tuning sweep (docs/tuning.md)
+    {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
+    {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
+    {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"},
+    {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"},
+]
+
+
 @dataclass
 class PerceptionSettings:
     mode: str = spec("emulated", help="what the policy sees", choices=list(PERCEPTION_MODES))
+    assignment: str = spec(
+        "level",
+        help="which configuration a route runs: `level` = its difficulty level's (EneAD's "
+        "loop with the true level), `draw` = one of `configurations` per episode",
+        choices=list(ASSIGNMENTS),
+    )
+    by_level: list[dict[str, Any]] = spec(
+        _A6,
+        help="configuration of difficulty level 1, 2, ..., k (k = the list's length); "
+        "default: EneAD's A6 answers from the tuning sweep",
+    )
+    dictionary: str | None = spec(
+        None, help="a tuning sweep's dictionary.yaml: its answers at `requirement` replace by_level"
+    )
+    requirement: float = spec(
+        0.74, help="the accuracy requirement read from `dictionary` (A6)", min=0.0, max=1.0
+    )
+    labeller: str = spec(
+        "sparsebev", help="the unified detector whose NDS ranks the routes into levels"
+    )
     configurations: list[dict[str, Any]] = spec(
-        [
-            {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
-            {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
-            {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"},
-        ],
-        help="perception configurations; each episode draws one (test routes cycle through "
-        "them). Default: EneAD's per-level configurations at A6 (docs/tuning.md)",
+        _A6[:3],
+        help="assignment `draw`: each episode draws one of these (test routes cycle through them)",
     )
     score_threshold: float = spec(
         0.3, help="detections scoring below this are dropped", min=0.0, max=1.0
+    )
+    tracking: TrackingSettings = spec(
+        TrackingSettings(),
+        help="object permanence: detections linked into tracks that coast through misses "
+        "(enead.perception.tracking); coast_s = 0 shows each frame's detections as they are",
     )
 
     def __post_init__(self) -> None:
         if not self.configurations:
             raise ValueError("perception.configurations is empty: give at least one")
+        if not self.by_level:
+            raise ValueError("perception.by_level is empty: give one configuration per level")
 
 
 @dataclass
@@ -175,10 +209,32 @@ class DrivingEnv(gym.Env):
         self.settings, self.split = settings, split
         self.world, self.energy, self.zoo, self.device = world, energy, zoo, device
         self.predictor = predictor
+        perception = settings.perception
         self.configurations = [
-            Configuration.from_knobs(dict(c), zoo) for c in settings.perception.configurations
+            Configuration.from_knobs(dict(c), zoo) for c in perception.configurations
         ]
         all_routes = draw_scenarios(world, settings.routes, settings.route_seed)
+        self.route_level: dict[int, int] = {}
+        if perception.mode == "emulated" and perception.assignment == "level":
+            from enead.perception.difficulty import route_levels
+
+            by_level = perception.by_level
+            if perception.dictionary:
+                from enead.tuning.dictionary import configurations_by_level
+
+                by_level = configurations_by_level(perception.dictionary, perception.requirement)
+            self.level_configurations = [Configuration.from_knobs(dict(c), zoo) for c in by_level]
+            levels = route_levels(
+                all_routes,
+                world,
+                energy,
+                zoo,
+                perception.labeller,
+                len(by_level),
+                cache_dir,
+                settings.route_seed,
+            )
+            self.route_level = {r.index: level for r, level in zip(all_routes, levels, strict=True)}
         self.routes = [r for r in all_routes if r.split == split]
         if not self.routes:
             raise ValueError(
@@ -235,8 +291,10 @@ class DrivingEnv(gym.Env):
         else:
             index = int(self.np_random.integers(len(self.routes)))
         route = self.routes[index]
-        configuration = None
-        if self.settings.perception.mode == "emulated":
+        configuration, level = None, self.route_level.get(route.index)
+        if level is not None:
+            configuration = self.level_configurations[level - 1]
+        elif self.settings.perception.mode == "emulated":
             pick = (
                 index % len(self.configurations)
                 if self.split == "test"
@@ -248,8 +306,8 @@ class DrivingEnv(gym.Env):
         self._episode = _Episode(route, configuration, target_lane=ego.lane, lane=ego.lane)
         self._episode.accel_mps2 = ego.accel_mps2
         self._episode.lateral_m = self._lateral(ego)
-        self._episode.metrics = EpisodeMetrics(route, configuration)
-        self._stream = None
+        self._episode.metrics = EpisodeMetrics(route, configuration, level)
+        self._stream = self._tracker = None
         if configuration is not None:
             from enead.perception.stream import PerceptionStream
 
@@ -268,10 +326,13 @@ class DrivingEnv(gym.Env):
                 self.world.step_s,
                 self.predictor,
             )
+            if self.settings.perception.tracking.coast_s > 0.0:
+                self._tracker = ObjectTracker(self.settings.perception.tracking)
         frame = self._frame()
         perceived = self._perceive(frame)
         observation = self._observation(ego, perceived, lateral_speed=0.0)
-        return observation, {"route": index, "configuration": _describe(configuration)}
+        info = {"route": index, "configuration": _describe(configuration), "level": level}
+        return observation, info
 
     def _lateral(self, ego) -> float:
         """The ego's lateral position from the centre of lane 0."""
@@ -288,14 +349,25 @@ class DrivingEnv(gym.Env):
         )
         if self._stream is not None:
             self._stream.advance(frame)
+            if self._tracker is not None:  # every frame, so tracks follow at 20 Hz
+                self._tracked = self._tracker.update(
+                    self._detections(),
+                    float(frame.time_s[0]),
+                    frame.ego_xy[0],
+                    float(frame.ego_heading_rad[0]),
+                )
         return frame
+
+    def _detections(self) -> Boxes:
+        """The perception configuration's boxes of the last frame, above the score threshold."""
+        boxes = self._stream.current()
+        return boxes.select(boxes.score >= self.settings.perception.score_threshold)
 
     def _perceive(self, frame) -> Boxes:
         """What the policy sees of the last frame (the truth: every vehicle in range)."""
         if self._stream is None:
             return ground_truth(frame)
-        boxes = self._stream.current()
-        return boxes.select(boxes.score >= self.settings.perception.score_threshold)
+        return self._tracked if self._tracker is not None else self._detections()
 
     def action_mask(self, ego=None) -> np.ndarray:
         """Allowed lane decisions now: [left, keep, right]."""

@@ -30,8 +30,8 @@ METRICS = ("ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p", "distanc
 class EpisodeMetrics:
     """Accumulates one episode's steps."""
 
-    def __init__(self, route, configuration) -> None:
-        self.route, self.configuration = route, configuration
+    def __init__(self, route, configuration, level: int | None = None) -> None:
+        self.route, self.configuration, self.level = route, configuration, level
         self.steps = self.unsafe_steps = 0
         self.speed_sum = self.abs_jerk_sum = self.distance_m = 0.0
         self.dec_sum, self.dec_steps = 0.0, 0
@@ -76,6 +76,7 @@ class EpisodeMetrics:
             "density_veh_per_km_lane": route.density_veh_per_km_lane,
             "lanes": route.lanes,
             "configuration": asdict(self.configuration) if self.configuration else None,
+            "level": self.level,
             "lane_changes": self.lane_changes,
             "device": device.name,
             **raw,

@@ -8,12 +8,18 @@ them from here.
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import numpy as np
 
+from enead.config.schemas import VehicleEnergyParams
 from enead.perception.zoo import PerceptionConfig
+from enead.world.config import WorldConfig
 from enead.world.dataset import ScenarioRecord
+from enead.world.scenario import ScenarioSpec
+
+log = logging.getLogger(__name__)
 
 
 def scenario_nds(
@@ -85,10 +91,6 @@ def scenario_levels(
 ) -> list[int | None]:
     """Level per scenario (None: no vehicle in range), cached as JSON under
     ``<cache_dir>/difficulty/``: every tuning job of a sweep reads the same levels."""
-    import hashlib
-    import json
-
-    from enead.utils.run import write_json_atomic
 
     payload = {
         "scenarios": [r.sha256 for r in records],
@@ -96,18 +98,90 @@ def scenario_levels(
         "levels": levels,
         "seed": seed,
     }
-    key = hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()[:16]
-    path = Path(cache_dir) / "difficulty" / f"{key}.json"
+
+    def compute() -> list[int | None]:
+        scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
+        return _cut([s["vehicle_nds"] for s in scores], levels)
+
+    return _cached_levels("", payload, cache_dir, compute)
+
+
+def route_levels(
+    routes: list[ScenarioSpec],
+    world: WorldConfig,
+    energy: VehicleEnergyParams,
+    zoo: PerceptionConfig,
+    labeller: str,
+    levels: int,
+    cache_dir: str | Path,
+    seed: int,
+) -> list[int]:
+    """Level per driving route, by the same rule over the route set.
+
+    Each route is driven once by SUMO's own driver, as the scenario dataset's clips are, and
+    the labeller's vehicle NDS on it ranks it; the ranked routes are cut into ``levels`` equal
+    groups. A route with no vehicle in range has nothing to detect: level 1. Cached under
+    ``<cache_dir>/difficulty/`` (about 0.6 s per 40-s route to compute).
+    """
+    from dataclasses import asdict
+
+    from enead.perception.emulator import emulate, ground_truth
+    from enead.perception.nds import vehicle_metrics
+    from enead.utils.run import stream_seed
+    from enead.world.clip import record
+    from enead.world.sim import HighwaySimulation
+
+    payload = {
+        "routes": [asdict(r) for r in routes],
+        "world": asdict(world),
+        "energy": asdict(energy),
+        "labeller": labeller_fingerprint(zoo, labeller),
+        "levels": levels,
+        "seed": seed,
+    }
+
+    def compute() -> list[int]:
+        model = zoo.model(labeller)
+        log.info("measuring the perception difficulty of %d routes (once; cached)", len(routes))
+        nds: list[float | None] = []
+        for route in routes:
+            branch = zoo.model(model.branches[route.condition]) if model.branches else model
+            with HighwaySimulation(world, route, energy, Path(cache_dir)) as sim:
+                clip = record(sim, route.duration_s)
+            rng = np.random.default_rng(stream_seed(seed, "difficulty", branch.name, route.seed))
+            detections = emulate(clip, route.condition, route.severity, branch.emulator, rng)
+            gt = ground_truth(clip)
+            nds.append(
+                vehicle_metrics(gt, detections, clip.frames).nds if len(gt.in_range()) else None
+            )
+        return [level or 1 for level in _cut(nds, levels)]
+
+    return _cached_levels("routes-", payload, cache_dir, compute)
+
+
+def _cut(nds: list[float | None], levels: int) -> list[int | None]:
+    """:func:`assign_levels` over the scenarios with an NDS; None for the others."""
+    kept = [i for i, value in enumerate(nds) if value is not None]
+    result: list[int | None] = [None] * len(nds)
+    for i, level in zip(kept, assign_levels([nds[i] for i in kept], levels), strict=True):
+        result[i] = level
+    return result
+
+
+def _cached_levels(prefix: str, payload: dict, cache_dir: str | Path, compute) -> list:
+    """Levels stored as JSON under ``<cache_dir>/difficulty/``, keyed by what they depend on."""
+    import hashlib
+    import json
+
+    from enead.utils.run import write_json_atomic
+
+    key = hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()
+    path = Path(cache_dir) / "difficulty" / f"{prefix}{key[:16]}.json"
     if path.is_file():
         try:
             return json.loads(path.read_text())["levels"]
         except (json.JSONDecodeError, KeyError, OSError):
             pass  # rebuilt below
-    scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
-    kept = [i for i, s in enumerate(scores) if s["vehicle_nds"] is not None]
-    assigned = assign_levels([scores[i]["vehicle_nds"] for i in kept], levels)
-    result: list[int | None] = [None] * len(records)
-    for i, level in zip(kept, assigned, strict=True):
-        result[i] = level
+    result = compute()
     write_json_atomic(path, {**payload, "levels": result})
     return result

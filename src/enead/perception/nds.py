@@ -89,23 +89,27 @@ class Boxes:
         return len(self.frame)
 
     @classmethod
+    def trusted(cls, **fields: NDArray) -> Boxes:
+        """Boxes derived from valid ones (rows selected, moved by finite amounts), frames in
+        order: the checks of the constructor are skipped, because the closed loop builds
+        tens of these per frame and the checks cost more than the arithmetic."""
+        boxes = object.__new__(cls)
+        for name in BOX_FIELDS:
+            setattr(boxes, name, fields[name])
+        return boxes
+
+    @classmethod
     def concat(cls, parts: list[Boxes], frame_offsets: list[int] | None = None) -> Boxes:
         """The rows of ``parts`` in order, each part's frames shifted by its offset."""
         offsets = frame_offsets or [0] * len(parts)
         frame = np.concatenate([p.frame + o for p, o in zip(parts, offsets, strict=True)])
-        return cls(frame, *(np.concatenate([getattr(p, f) for p in parts]) for f in BOX_FIELDS[1:]))
+        fields = {f: np.concatenate([getattr(p, f) for p in parts]) for f in BOX_FIELDS[1:]}
+        if np.all(frame[1:] >= frame[:-1]):  # already in frame order: nothing to check
+            return cls.trusted(frame=frame, **fields)
+        return cls(frame, **fields)
 
     def select(self, mask: NDArray) -> Boxes:
-        return Boxes(
-            self.frame[mask],
-            self.translation[mask],
-            self.size_wlh[mask],
-            self.yaw[mask],
-            self.velocity[mask],
-            self.class_id[mask],
-            self.attribute[mask],
-            self.score[mask],
-        )
+        return Boxes.trusted(**{name: getattr(self, name)[mask] for name in BOX_FIELDS})
 
     def in_range(self) -> Boxes:
         """The devkit's class-range filter: distance from the ego below 50 m."""

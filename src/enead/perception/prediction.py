@@ -24,6 +24,7 @@ import torch
 from numpy.typing import NDArray
 
 from enead.perception.nds import Boxes
+from enead.perception.tracking import mutual_nearest, to_global
 from enead.world.clip import Clip
 
 HISTORY = 4  # observed positions per track fed to the model
@@ -197,17 +198,10 @@ def associate(
         guess[p][:, :, None, 1] - xy[n][:, None, :, 1],
     )  # (pairs, prev, next)
     ok = pv[:, :, None] & nv[:, None, :] & (class_id[p][:, :, None] == class_id[n][:, None, :])
-    distance = np.where(ok & (distance < gate_m), distance, np.inf)
-    best_next = np.argmin(distance, axis=2)  # for each previous detection
-    best_prev = np.argmin(distance, axis=1)  # for each next detection
-    pairs, prev_slot = np.nonzero(
-        np.isfinite(np.take_along_axis(distance, best_next[:, :, None], axis=2)[:, :, 0])
+    pairs, prev_slot, next_slot = mutual_nearest(
+        np.where(ok & (distance < gate_m), distance, np.inf)
     )
-    next_slot = best_next[pairs, prev_slot]
-    mutual = best_prev[pairs, next_slot] == prev_slot
-    predecessor[next_rows[pairs[mutual], next_slot[mutual]]] = prev_rows[
-        pairs[mutual], prev_slot[mutual]
-    ]
+    predecessor[next_rows[pairs, next_slot]] = prev_rows[pairs, prev_slot]
     return predecessor
 
 
@@ -248,18 +242,9 @@ class Predictor:
         heading = clip.ego_heading_rad
         # key detections in global coordinates
         f = key.frame
-        cos, sin = np.cos(heading[f]), np.sin(heading[f])
-        gx = clip.ego_xy[f, 0] + cos * key.translation[:, 0] - sin * key.translation[:, 1]
-        gy = clip.ego_xy[f, 1] + sin * key.translation[:, 0] + cos * key.translation[:, 1]
-        gv = np.column_stack(
-            [
-                cos * key.velocity[:, 0] - sin * key.velocity[:, 1],
-                sin * key.velocity[:, 0] + cos * key.velocity[:, 1],
-            ]
-        )
-        predecessor = associate(
-            f, np.column_stack([gx, gy]), gv, key.class_id, keys, spacing * step_s, self.gate_m
-        )
+        global_xy, gv = to_global(key.translation[:, :2], key.velocity, clip.ego_xy[f], heading[f])
+        gx, gy = global_xy[:, 0], global_xy[:, 1]
+        predecessor = associate(f, global_xy, gv, key.class_id, keys, spacing * step_s, self.gate_m)
         chain = [np.arange(len(key))]
         for _ in range(HISTORY - 1):  # follow the links back to the older key frames
             back = chain[-1]

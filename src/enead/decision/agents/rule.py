@@ -4,8 +4,9 @@ It reads the same perceived observation as the learning agents (so it drives on 
 states too), serves as the warm-up driver that fills the replay buffer first, and is
 reported as a baseline. IDM (Treiber et al. 2000): a = a_max (1 - (v / v0)^4 - (s* / s)^2),
 s* = s0 + v T + v dv / (2 sqrt(a_max b)). MOBIL (Kesting et al. 2007): change lanes when
-the ego's gain plus politeness times the new follower's change beats a threshold, and the
-new follower would not have to brake harder than ``safe_decel_mps2``.
+the ego's gain plus politeness times the new follower's change beats a threshold, and
+neither the new follower nor the ego would have to brake harder than ``safe_decel_mps2``
+(a vehicle alongside leaves no gap).
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from enead.config.schemas import spec
 from enead.decision.observation import (
     EGO_FEATURES,
     RELATIVE_SPEED_SCALE_MPS,
+    SLOT_AHEAD,
     SLOTS,
     SPEED_LIMIT_SCALE_MPS,
     VEHICLE_FEATURES,
@@ -77,7 +79,14 @@ class RuleDriver(nn.Module):
         v = obs[..., 0] * v0
         cars = obs[..., ego:].reshape(obs.shape[:-1] + (len(SLOTS), len(VEHICLE_FEATURES)))
         normalised_gap = cars[..., 0]
-        gap = np.where(np.abs(normalised_gap) >= 1.0, np.inf, np.abs(normalised_gap) * self.range_m)
+        # a vehicle alongside (bumpers overlapping: a front slot's gap below 0, a rear slot's
+        # above 0) leaves no gap at all
+        overlapping = np.where(SLOT_AHEAD, normalised_gap < 0.0, normalised_gap > 0.0)
+        gap = np.where(
+            np.abs(normalised_gap) >= 1.0,
+            np.inf,
+            np.where(overlapping, 0.0, np.abs(normalised_gap) * self.range_m),
+        )
         speed = v[..., None] + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
         slot = {name: i for i, name in enumerate(SLOTS)}
 
@@ -99,7 +108,10 @@ class RuleDriver(nn.Module):
             behind_front = gap[..., rear] + ego_length + gap[..., front]
             follower_old = self.idm(follower_speed, v0, behind_front, speed[..., front])
             gain = new - own + s.politeness * (follower_new - follower_old) + bias
-            safe = follower_new > -s.safe_decel_mps2
+            # safe for the new follower (MOBIL) and for the ego itself (highway-env's MOBIL
+            # checks the ego's own braking too): without the latter, a lane where the ego
+            # must brake hard wins whenever the own lane looks worse (a phantom close ahead)
+            safe = (follower_new > -s.safe_decel_mps2) & (new > -s.safe_decel_mps2)
             better = mask[..., choice] & safe & (gain > s.threshold_mps2) & (gain > best_gain)
             lane = np.where(better, choice, lane)
             best_gain = np.where(better, gain, best_gain)

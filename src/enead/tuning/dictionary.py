@@ -1,0 +1,58 @@
+"""Reading the configuration dictionary a tuning sweep wrote (``<sweep dir>/dictionary.yaml``).
+
+The sweeper writes one entry per tuning instance: its overrides (EneAD: ``tune.level=N``) and
+its dictionary ``{threshold: params}`` (params keyed by the swept override names, for EneAD
+``tune.model``, ``tune.skip``, ``tune.interpolation``). Downstream stages (decision,
+end-to-end) need it the other way round: level -> the perception configuration that meets a
+requirement; :func:`configurations_by_level` gives that.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+LEVEL_KEY = "level"
+
+
+def configurations_by_level(path: str | Path, requirement: float) -> list[dict[str, Any]]:
+    """Knobs {model, skip, interpolation} of level 1, 2, ..., k at ``requirement``.
+
+    Raises ValueError naming the file and what is missing when the file has no instance per
+    level 1..k or no entry for the requirement.
+    """
+    import yaml
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no configuration dictionary at {path}: a tuning sweep writes one "
+            "(`python -m enead.train -m +experiment=tune`, <sweep dir>/dictionary.yaml)"
+        )
+    try:
+        data = yaml.safe_load(path.read_text())
+        instances = data["instances"]
+    except (yaml.YAMLError, KeyError, TypeError) as error:
+        raise ValueError(f"{path}: not a tuning dictionary (instances: [...]): {error}") from None
+    by_level: dict[int, dict[str, Any]] = {}
+    for number, instance in enumerate(instances):
+        overrides = dict(o.split("=", 1) for o in instance.get("overrides", []))
+        level = [v for k, v in overrides.items() if k.rsplit(".", 1)[-1] == LEVEL_KEY]
+        if not level:
+            raise ValueError(
+                f"{path}: instance {number} has no level override "
+                f"(overrides {instance.get('overrides')}; expected for example tune.level=1)"
+            )
+        answers = {float(t): params for t, params in instance["dictionary"].items()}
+        match = [t for t in answers if abs(t - requirement) < 1e-9]
+        if not match:
+            raise ValueError(
+                f"{path}: level {level[0]} has no configuration for requirement {requirement}; "
+                f"it has {sorted(answers)}"
+            )
+        params = answers[match[0]]
+        by_level[int(level[0])] = {k.rsplit(".", 1)[-1]: v for k, v in params.items()}
+    levels = sorted(by_level)
+    if levels != list(range(1, len(levels) + 1)):
+        raise ValueError(f"{path}: levels {levels}; expected 1..k without gaps")
+    return [by_level[level] for level in levels]

@@ -1,0 +1,51 @@
+"""The configuration dictionary as downstream stages read it: level -> configuration."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from enead.tuning.dictionary import configurations_by_level
+
+
+def write(path, instances) -> str:
+    path.write_text(yaml.safe_dump({"instances": instances}))
+    return str(path)
+
+
+def instance(level: int, skip_at_074: int) -> dict:
+    answers = {"0.7": {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}}
+    answers["0.74"] = {
+        "tune.model": "bevfusion_e",
+        "tune.skip": skip_at_074,
+        "tune.interpolation": "linear",
+    }
+    return {"overrides": [f"tune.level={level}"], "dictionary": answers}
+
+
+def test_levels_in_order_at_the_requirement(tmp_path):
+    path = write(tmp_path / "dictionary.yaml", [instance(2, 3), instance(1, 9)])
+    assert configurations_by_level(path, 0.74) == [
+        {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
+        {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
+    ]
+    assert configurations_by_level(path, 0.70)[0]["model"] == "sparsebev"
+
+
+def test_bad_dictionaries_are_named(tmp_path):
+    with pytest.raises(FileNotFoundError, match="no configuration dictionary"):
+        configurations_by_level(tmp_path / "missing.yaml", 0.74)
+    path = write(tmp_path / "a.yaml", [instance(1, 9)])
+    with pytest.raises(
+        ValueError, match=r"no configuration for requirement 0.8; it has \[0.7, 0.74\]"
+    ):
+        configurations_by_level(path, 0.8)
+    path = write(tmp_path / "b.yaml", [instance(1, 9), instance(3, 0)])
+    with pytest.raises(ValueError, match=r"levels \[1, 3\]"):
+        configurations_by_level(path, 0.74)
+    path = write(tmp_path / "c.yaml", [{"overrides": ["tune.model=x"], "dictionary": {}}])
+    with pytest.raises(ValueError, match="no level override"):
+        configurations_by_level(path, 0.74)
+    (tmp_path / "d.yaml").write_text("just text")
+    with pytest.raises(ValueError, match="not a tuning dictionary"):
+        configurations_by_level(tmp_path / "d.yaml", 0.74)
