@@ -26,6 +26,10 @@ def test_runs_built_stages_caches_them_and_lists_the_rest(tmp_path, capsys):
     assert len(by_level) == 2  # +smoke=ci tunes two levels
     for knobs in by_level:
         Configuration.from_knobs(knobs, zoo)
+    # ... and the decision stage drove each test route with its level's answer from it
+    decision = json.loads((tmp_path / "smoke" / "decision" / "metrics.json").read_text())
+    for episode in decision["episodes"]:
+        assert episode["configuration"] == by_level[episode["level"] - 1]
     report = (tmp_path / "smoke" / "report.md").read_text()
     for stage in STAGES:
         expected = "done" if stage in built else "not built yet"

@@ -27,6 +27,9 @@ class Stage:
     experiment: str
     what: str
     sweep: bool = False  # a Hydra multirun (its sweeper writes metrics.json into the folder)
+    # (config key, file of an earlier stage relative to reports/<run>/): passed as overrides,
+    # and the files' contents are part of the cache key
+    inputs: tuple[tuple[str, str], ...] = ()
 
 
 # In data-flow order: world -> perception -> (classifier, tuning) -> decision -> pipeline.
@@ -37,7 +40,12 @@ STAGES = (
     Stage("predictor", "predictor", "trajectory predictor for the 'prediction' knob"),
     Stage("classifier", "classifier", "scenario-difficulty classifier (Swin-T, MC dropout)"),
     Stage("tuning", "tune", "knob tuning: multi-objective BO with meta-surrogate", sweep=True),
-    Stage("decision", "decision", "robust decision: regularised P-DQN and baselines"),
+    Stage(
+        "decision",
+        "decision",
+        "robust decision: regularised P-DQN and baselines",
+        inputs=(("decision.env.perception.dictionary", "tuning/dictionary.yaml"),),
+    ),
     Stage("end_to_end", "end_to_end", "EneAD against the paper's baselines"),
 )
 
@@ -57,7 +65,14 @@ def config_fingerprint() -> str:
 
 def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     overrides = [f"+experiment={stage.experiment}"] + (["+smoke=ci"] if smoke else [])
-    key = {"overrides": overrides, "configs": config_fingerprint()}
+    inputs = {}
+    for config_key, relative in stage.inputs:
+        path = folder.parent / relative
+        if not path.is_file():
+            raise SystemExit(f"stage {stage.name} needs {path} (written by an earlier stage)")
+        overrides.append(f"{config_key}={path}")
+        inputs[relative] = hashlib.sha256(path.read_bytes()).hexdigest()
+    key = {"overrides": overrides, "configs": config_fingerprint(), "inputs": inputs}
     record = folder / "stage.json"
     if (folder / "metrics.json").is_file() and record.is_file():
         if json.loads(record.read_text()) == key:

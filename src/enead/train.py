@@ -71,6 +71,12 @@ def apply_ci_sizes(cfg: DictConfig, config_key: str) -> None:
 
 def validate(cfg: DictConfig, experiment: ModuleType) -> tuple[dict[str, Any], Any]:
     """Typed shared groups and experiment settings; a clear ConfigError on the first problem."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:  # interpolations across groups (decision's requirement reads accuracy) first
+        OmegaConf.resolve(cfg)
+    except OmegaConfBaseException as error:
+        raise ConfigError(f"{str(error).splitlines()[0]}") from None
     allowed = BASE_KEYS | {experiment.CONFIG_KEY}
     for key in cfg:
         if key not in allowed:

@@ -95,8 +95,16 @@ class EnvFactory:
 
 
 def _trainer(context: RunContext, settings: Settings):
+    import warnings
+
     import pytorch_lightning as pl
     from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
+
+    # Expected here, so not worth a page of log each run: checkpoints hold the state after
+    # the step's updates (what resuming needs), and the target networks are soft-updated by
+    # the module itself (agents.losses.soft_update), not by a torchrl updater.
+    warnings.filterwarnings("ignore", message="Using ModelCheckpoint with manual optimization")
+    warnings.filterwarnings("ignore", message="No target network updater has been associated")
 
     loggers = [
         CSVLogger(context.output_dir, name="logs"),
