@@ -219,8 +219,6 @@ def test_tracking_keeps_the_true_leader_in_view_through_missed_detections(tmp_pa
     """Against SUMO's truth: how often the real own-lane leader within 40 m is missing from
     the observation, with and without object permanence, on two dense routes (SparseBEV:
     about a fifth of those steps without tracking, measured)."""
-    from enead.decision.observation import surroundings
-
     missing = {}
     for coast_s in (0.0, 1.0):
         settings = {
@@ -245,17 +243,9 @@ def test_tracking_keeps_the_true_leader_in_view_through_missed_detections(tmp_pa
                     frame = snapshot(
                         env.world.sensor, env.backend.time_s, ego, env.backend.neighbours()
                     )
-                    truth = ground_truth(frame)
-                    slots = surroundings(
-                        truth.translation[:, :2],
-                        truth.size_wlh[:, 1],
-                        truth.velocity[:, 0],
-                        ego.speed_mps,
-                        env.backend.ego_size_lwh[0],
-                        ego.lateral_offset_m,
-                        env.lane_width_m,
-                    )
-                    if slots.gap_m[SLOTS.index("own_front")] < 40.0:
+                    truth = env._observation(ego, ground_truth(frame), 0.0)["observation"]
+                    # gap over the 50 m sensor range: a true leader within 40 m
+                    if slot(truth, "own_front", "gap") < 0.8:
                         seen += 1
                         lost += slot(observation["observation"], "own_front", "gap") >= 1.0
         finally:
