@@ -76,7 +76,7 @@ def validate(cfg: DictConfig, experiment: ModuleType) -> tuple[dict[str, Any], A
     try:  # interpolations across groups (decision's requirement reads accuracy) first
         OmegaConf.resolve(cfg)
     except OmegaConfBaseException as error:
-        raise ConfigError(f"{str(error).splitlines()[0]}") from None
+        raise ConfigError(str(error).splitlines()[0]) from None
     allowed = BASE_KEYS | {experiment.CONFIG_KEY}
     for key in cfg:
         if key not in allowed:

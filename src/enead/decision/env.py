@@ -214,7 +214,8 @@ class DrivingEnv(gym.Env):
             Configuration.from_knobs(dict(c), zoo) for c in perception.configurations
         ]
         all_routes = draw_scenarios(world, settings.routes, settings.route_seed)
-        self.route_level: dict[int, int] = {}
+        self.route_level: dict[int, int] = {}  # route index -> level (assignment `level`)
+        self.level_configurations: list[Configuration] = []
         if perception.mode == "emulated" and perception.assignment == "level":
             from enead.perception.difficulty import route_levels
 

@@ -121,7 +121,7 @@ def route_levels(
     Each route is driven once by SUMO's own driver, as the scenario dataset's clips are, and
     the labeller's vehicle NDS on it ranks it; the ranked routes are cut into ``levels`` equal
     groups. A route with no vehicle in range has nothing to detect: level 1. Cached under
-    ``<cache_dir>/difficulty/`` (about 0.6 s per 40-s route to compute).
+    ``<cache_dir>/difficulty/`` (about 0.6-0.75 s per 40-s route to compute).
     """
     from dataclasses import asdict
 

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from enead.config.schemas import spec
 from enead.perception.nds import BOX_FIELDS, Boxes
+from enead.world.geometry import to_axes, wrap_angle
 
 
 @dataclass
@@ -45,38 +46,18 @@ class TrackingSettings:
 
 
 def to_global(
-    xy: NDArray, velocity: NDArray, ego_xy: NDArray, heading_rad: NDArray
+    xy: NDArray, velocity: NDArray, ego_xy: NDArray, heading_rad: NDArray | float
 ) -> tuple[NDArray, NDArray]:
-    """Ego-frame positions and velocities (x forward, y left) into global axes.
-
-    ``ego_xy`` and ``heading_rad`` are the ego's pose per row (broadcast: one pose or one
-    per row)."""
-    cos, sin = np.cos(heading_rad), np.sin(heading_rad)
-    position = np.column_stack(
-        [
-            ego_xy[..., 0] + cos * xy[:, 0] - sin * xy[:, 1],
-            ego_xy[..., 1] + sin * xy[:, 0] + cos * xy[:, 1],
-        ]
-    )
-    rotated = np.column_stack(
-        [cos * velocity[:, 0] - sin * velocity[:, 1], sin * velocity[:, 0] + cos * velocity[:, 1]]
-    )
-    return position, rotated
+    """Ego-frame positions and velocities (x forward, y left) into global axes; the ego's
+    pose is one pose or one per row."""
+    return ego_xy + to_axes(xy, -heading_rad), to_axes(velocity, -heading_rad)
 
 
 def to_ego(
     xy: NDArray, velocity: NDArray, ego_xy: NDArray, heading_rad: float
 ) -> tuple[NDArray, NDArray]:
     """Global positions and velocities into the ego frame of pose (``ego_xy``, heading)."""
-    cos, sin = np.cos(heading_rad), np.sin(heading_rad)
-    delta = xy - ego_xy
-    position = np.column_stack(
-        [cos * delta[:, 0] + sin * delta[:, 1], -sin * delta[:, 0] + cos * delta[:, 1]]
-    )
-    rotated = np.column_stack(
-        [cos * velocity[:, 0] + sin * velocity[:, 1], -sin * velocity[:, 0] + cos * velocity[:, 1]]
-    )
-    return position, rotated
+    return to_axes(xy - ego_xy, heading_rad), to_axes(velocity, heading_rad)
 
 
 def mutual_nearest(distance: NDArray) -> tuple[NDArray, NDArray, NDArray]:
@@ -129,7 +110,7 @@ class ObjectTracker:
         out_xy, out_velocity = to_ego(
             tracks.translation[:, :2], tracks.velocity, ego_xy, ego_heading_rad
         )
-        yaw = (tracks.yaw - ego_heading_rad + np.pi) % (2 * np.pi) - np.pi
+        yaw = wrap_angle(tracks.yaw - ego_heading_rad)
         out = _replace(tracks, out_xy, out_velocity, yaw, tracks.translation)
         out.frame = np.zeros(len(out), dtype=int)
         return out

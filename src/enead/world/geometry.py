@@ -39,19 +39,19 @@ def to_ego_frame(
     direction = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
     normal = np.stack([-direction[..., 1], direction[..., 0]], axis=-1)
     centre = front_xy - 0.5 * np.asarray(length)[:, None] * direction
-    cos_e, sin_e = np.cos(ego_heading), np.sin(ego_heading)
-
-    def rotate(v: NDArray) -> NDArray:  # global axes -> ego axes
-        return np.stack(
-            [cos_e * v[:, 0] + sin_e * v[:, 1], -sin_e * v[:, 0] + cos_e * v[:, 1]], axis=-1
-        )
-
     velocity = np.asarray(speed)[:, None] * direction + np.asarray(lateral_speed)[:, None] * normal
     return (
-        rotate(centre - np.asarray(ego_xy)),
+        to_axes(centre - np.asarray(ego_xy), ego_heading),
         wrap_angle(heading - ego_heading),
-        rotate(velocity),
+        to_axes(velocity, ego_heading),
     )
+
+
+def to_axes(v: NDArray, heading: NDArray | float) -> NDArray:
+    """Vectors (n, 2) expressed in axes turned by ``heading`` (scalar or (n,)): global axes
+    into an ego's with the ego's heading, an ego's back into global ones with minus it."""
+    cos, sin = np.cos(heading), np.sin(heading)
+    return np.stack([cos * v[:, 0] + sin * v[:, 1], -sin * v[:, 0] + cos * v[:, 1]], axis=-1)
 
 
 def box_corners(centre: NDArray, yaw: NDArray, length: NDArray, width: NDArray) -> NDArray:
