@@ -45,3 +45,29 @@ def test_dense_fog_routes_are_the_hard_level_and_levels_are_cached(tmp_path, mon
     other = [dataclasses.replace(r, seed=r.seed + 1) for r in routes]
     with pytest.raises(AssertionError, match="recomputed"):
         difficulty.route_levels(other, *arguments, tmp_path, seed=0)
+
+
+def test_dataset_cut_points_give_the_dataset_its_own_levels(tmp_path):
+    """Cut points between a dataset's level groups reproduce scenario_levels on the dataset
+    itself, and a route then gets its level by its NDS against them."""
+    from enead.world.dataset import build_dataset
+    from enead.world.scenario import ScenarioSetSettings
+
+    _, shared = compose_groups("world", "energy", "perception")
+    world, zoo = shared["world"], shared["perception"]
+    dataset, _ = build_dataset(
+        world, ScenarioSetSettings(count=8, duration_s=4.0), 0, shared["energy"], tmp_path
+    )
+    records = list(dataset)
+    args = (zoo, "sparsebev", 3, tmp_path, 0, world.step_s)
+    cuts = difficulty.dataset_cut_points(records, *args)
+    assert len(cuts) == 2 and cuts[0] > cuts[1]
+    scores = difficulty.scenario_nds(records, zoo, "sparsebev", tmp_path, 0, world.step_s)
+    expected = difficulty.scenario_levels(records, *args)
+    got = [
+        None if s["vehicle_nds"] is None else difficulty.level_of(s["vehicle_nds"], cuts)
+        for s in scores
+    ]
+    assert got == expected
+    assert difficulty.level_of(None, cuts) == 1 and difficulty.level_of(0.0, cuts) == 3
+    assert difficulty.level_of(1.0, cuts) == 1

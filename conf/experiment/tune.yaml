@@ -39,7 +39,7 @@ hydra:
       vehicle_nds: ${oc.dict.values:accuracy.thresholds}
     cost_estimate: enead.tuning.experiment.estimated_flops_per_s
     method: bo
-    max_evals: 80         # paper: N = 80
+    max_evals: 80         # paper: N = 80 (= this space: the dictionary is the exhaustive one)
     batch_size: 1
     seed: ${seed}
     max_failure_rate: 0.25
@@ -47,7 +47,7 @@ hydra:
     ci:
       params:
         tune.model: choice(sparsebev, bevfusion_e)
-        tune.skip: range(0, 3)
+        tune.skip: range(0, 2)
         tune.interpolation: choice(linear)
       instances: [[tune.level=1], [tune.level=2]]
-      max_evals: 3
+      max_evals: 4          # the whole CI space: its dictionary is the exhaustive one (Oracle)

@@ -13,8 +13,13 @@ enead.decision.observation. By default the six surrounding vehicles come from th
 emulators running the route's configuration at 20 Hz (key frames, interpolated skipped
 frames, detector errors, misses, ghosts; every number emulated), linked into tracks that
 coast through short runs of misses (enead.perception.tracking); the configuration is the
-route's difficulty level's (``perception.assignment``); ``perception.mode=ground_truth``
-switches to the simulator's truth. Reward and metrics always use the truth.
+route's difficulty level's (``perception.assignment``), or, with ``assignment: predicted``, the
+level that a *level source* predicts while driving (``level_source=``, duck-typed:
+``reset(route)``, ``due(time_s) -> bool``, ``classify(frame) -> level``, ``flops``; EneAD's
+classifier in the loop is enead.pipeline.ClassifierLevelSource). A predicted level change
+switches the configuration (a new detector stream whose first frame is a key frame; the
+tracker carries on), at most once per ``perception.min_dwell_s``. ``perception.mode=
+ground_truth`` switches to the simulator's truth. Reward and metrics always use the truth.
 
 Per step ``info`` holds ``rewards`` (each term), ``executed_params`` (the parameters as
 executed: the chosen slot holds the measured steering and acceleration, the other slots the
@@ -60,7 +65,8 @@ LEFT, KEEP, RIGHT = range(3)
 PERCEPTION_MODES = ("emulated", "ground_truth")
 
 
-ASSIGNMENTS = ("level", "draw")
+ASSIGNMENTS = ("level", "predicted", "draw")
+LEVEL_CUTS = ("routes", "dataset")
 _A6 = [  # EneAD's answers at A6 = 0.74 for levels 1-4, from the full tuning sweep (docs/tuning.md)
     {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
     {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
@@ -74,8 +80,10 @@ class PerceptionSettings:
     mode: str = spec("emulated", help="what the policy sees", choices=list(PERCEPTION_MODES))
     assignment: str = spec(
         "level",
-        help="which configuration a route runs: `level` = its difficulty level's (EneAD's "
-        "loop with the true level), `draw` = one of `configurations` per episode",
+        help="which configuration a route runs: `level` = its true difficulty level's "
+        "(the Oracle's loop), `predicted` = the level a level source (EneAD's classifier in "
+        "the loop, enead.pipeline) predicts while driving, `draw` = one of `configurations` "
+        "per episode (one entry: a fixed configuration)",
         choices=list(ASSIGNMENTS),
     )
     by_level: list[dict[str, Any]] = spec(
@@ -92,12 +100,31 @@ class PerceptionSettings:
     labeller: str = spec(
         "sparsebev", help="the unified detector whose NDS ranks the routes into levels"
     )
+    level_cuts: str = spec(
+        "routes",
+        help="where a route's true level comes from: `routes` = the route set cut into k "
+        "equal groups by NDS, `dataset` = the NDS boundaries of the scenario dataset "
+        "(`dataset`, the classifier's and the tuner's levels)",
+        choices=list(LEVEL_CUTS),
+    )
+    dataset: ScenarioSetSettings = spec(
+        ScenarioSetSettings(count=160, duration_s=20.0),
+        help="level_cuts `dataset`: the scenario dataset (as +experiment=scenarios builds it)",
+    )
+    dataset_seed: int = spec(0, help="level_cuts `dataset`: the seed it was built with", min=0)
     configurations: list[dict[str, Any]] = spec(
         _A6[:3],
         help="assignment `draw`: each episode draws one of these (test routes cycle through them)",
     )
     score_threshold: float = spec(
         0.3, help="detections scoring below this are dropped", min=0.0, max=1.0
+    )
+    min_dwell_s: float = spec(
+        0.0,
+        help="assignment `predicted`: a new level takes over only this long after the last "
+        "switch (against rapid switching; 0 = at once)",
+        unit="s",
+        min=0.0,
     )
     tracking: TrackingSettings = spec(
         TrackingSettings(),
@@ -192,6 +219,7 @@ class DrivingEnv(gym.Env):
         device=None,
         cache_dir: str | Path | None = None,
         predictor=None,
+        level_source=None,
     ) -> None:
         from enead.config import validate_node
 
@@ -210,13 +238,23 @@ class DrivingEnv(gym.Env):
         self.world, self.energy, self.zoo, self.device = world, energy, zoo, device
         self.predictor = predictor
         perception = settings.perception
+        if perception.mode == "emulated" and perception.assignment == "predicted":
+            if level_source is None:
+                raise ValueError(
+                    "perception.assignment = predicted needs a level source (level_source=, "
+                    "for example enead.pipeline.ClassifierLevelSource); `level` uses the "
+                    "true route levels"
+                )
+        predicted = perception.mode == "emulated" and perception.assignment == "predicted"
+        self.level_source = level_source if predicted else None
         self.configurations = [
             Configuration.from_knobs(dict(c), zoo) for c in perception.configurations
         ]
         all_routes = draw_scenarios(world, settings.routes, settings.route_seed)
         self.route_level: dict[int, int] = {}  # route index -> level (assignment `level`)
-        self.level_configurations: list[Configuration] = []
-        if perception.mode == "emulated" and perception.assignment == "level":
+        self.level_configurations: list[Configuration] = []  # levels 1..k
+        self.cut_points: list[float] | None = None  # level_cuts `dataset`: NDS boundaries
+        if perception.mode == "emulated" and perception.assignment in ("level", "predicted"):
             from enead.perception.difficulty import route_levels
 
             by_level = perception.by_level
@@ -225,6 +263,8 @@ class DrivingEnv(gym.Env):
 
                 by_level = configurations_by_level(perception.dictionary, perception.requirement)
             self.level_configurations = [Configuration.from_knobs(dict(c), zoo) for c in by_level]
+            if perception.level_cuts == "dataset":
+                self.cut_points = self._dataset_cut_points(len(by_level), Path(cache_dir))
             levels = route_levels(
                 all_routes,
                 world,
@@ -234,8 +274,16 @@ class DrivingEnv(gym.Env):
                 len(by_level),
                 cache_dir,
                 settings.route_seed,
+                self.cut_points,
             )
             self.route_level = {r.index: level for r, level in zip(all_routes, levels, strict=True)}
+            source_levels = getattr(level_source, "levels", None)
+            if self.level_source is not None and source_levels not in (None, len(by_level)):
+                raise ValueError(
+                    f"the level source predicts {source_levels} difficulty levels but the "
+                    f"configuration dictionary has {len(by_level)}: train the classifier and "
+                    "tune with the same number of levels"
+                )
         self.routes = [r for r in all_routes if r.split == split]
         if not self.routes:
             raise ValueError(
@@ -277,6 +325,25 @@ class DrivingEnv(gym.Env):
         self._next_route = 0
         self.last_episode: dict[str, Any] | None = None
 
+    def _dataset_cut_points(self, levels: int, cache_dir: Path) -> list[float]:
+        """The scenario dataset's NDS boundaries between its levels (built or reused)."""
+        from enead.perception.difficulty import dataset_cut_points
+        from enead.world.dataset import build_dataset
+
+        perception = self.settings.perception
+        dataset, _ = build_dataset(
+            self.world, perception.dataset, perception.dataset_seed, self.energy, cache_dir
+        )
+        return dataset_cut_points(
+            list(dataset),
+            self.zoo,
+            perception.labeller,
+            levels,
+            cache_dir,
+            perception.dataset_seed,
+            self.world.step_s,
+        )
+
     # -- episode ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -293,7 +360,13 @@ class DrivingEnv(gym.Env):
             index = int(self.np_random.integers(len(self.routes)))
         route = self.routes[index]
         configuration, level = None, self.route_level.get(route.index)
-        if level is not None:
+        self.backend.start(route)
+        source = self.level_source
+        if source is not None:  # the first prediction picks the starting configuration
+            source.reset(route)
+            predicted = self._classify(route)
+            configuration = self.level_configurations[predicted - 1]
+        elif level is not None:
             configuration = self.level_configurations[level - 1]
         elif self.settings.perception.mode == "emulated":
             pick = (
@@ -302,31 +375,20 @@ class DrivingEnv(gym.Env):
                 else int(self.np_random.integers(len(self.configurations)))
             )
             configuration = self.configurations[pick]
-        self.backend.start(route)
         ego = self.backend.ego()
         self._episode = _Episode(route, configuration, target_lane=ego.lane, lane=ego.lane)
         self._episode.accel_mps2 = ego.accel_mps2
         self._episode.lateral_m = self._lateral(ego)
         self._episode.metrics = EpisodeMetrics(route, configuration, level)
+        if source is not None:
+            self._episode.metrics.predicted(predicted)
+            self._episode.metrics.level_switch(self.backend.time_s, predicted, configuration)
         self._stream = self._tracker = None
+        self._flops_done = 0.0  # of the streams that a switch has closed
+        self._switched_at_s = self.backend.time_s
         if configuration is not None:
-            from enead.perception.stream import PerceptionStream
-
-            rng = np.random.default_rng(
-                stream_seed(
-                    route.seed, "decision", "perception", int(self.np_random.integers(2**31))
-                )
-            )
-            self._stream = PerceptionStream(
-                self.zoo,
-                configuration,
-                route.condition,
-                route.severity,
-                self.device,
-                rng,
-                self.world.step_s,
-                self.predictor,
-            )
+            self._perception_seed = int(self.np_random.integers(2**31))
+            self._stream = self._new_stream(configuration)
             if self.settings.perception.tracking.coast_s > 0.0:
                 self._tracker = ObjectTracker(self.settings.perception.tracking)
         frame = self._frame()
@@ -335,12 +397,83 @@ class DrivingEnv(gym.Env):
         info = {"route": index, "configuration": _describe(configuration), "level": level}
         return observation, info
 
+    def _new_stream(self, configuration: Configuration):
+        """The detector stream of a configuration on this route (seeded per episode and
+        per switch, so reruns are identical; the first stream's seed is the one episodes had
+        before switching existed)."""
+        from enead.perception.stream import PerceptionStream
+
+        route = self._episode.route
+        switches = self._episode.metrics.switches
+        rng = np.random.default_rng(
+            stream_seed(
+                route.seed,
+                "decision",
+                "perception",
+                self._perception_seed,
+                *([switches] if switches else []),
+            )
+        )
+        return PerceptionStream(
+            self.zoo,
+            configuration,
+            route.condition,
+            route.severity,
+            self.device,
+            rng,
+            self.world.step_s,
+            self.predictor,
+        )
+
+    def _classify(self, route) -> int:
+        """The level source's prediction on the current frame (the truth it renders)."""
+        frame = snapshot(
+            self.world.sensor,
+            self.backend.time_s,
+            self.backend.ego(),
+            self.backend.neighbours(),
+            with_occlusion=False,
+        )
+        level = int(self.level_source.classify(frame))
+        if not 1 <= level <= len(self.level_configurations):
+            raise ValueError(
+                f"the level source predicted level {level}; the configuration dictionary has "
+                f"levels 1..{len(self.level_configurations)}"
+            )
+        return level
+
+    def _predict_level(self) -> None:
+        """Assignment ``predicted``: classify when the source is due; switch configuration
+        when the predicted level's differs (and the dwell time has passed)."""
+        episode, now = self._episode, self.backend.time_s
+        if not self.level_source.due(now):
+            return
+        level = self._classify(episode.route)
+        episode.metrics.predicted(level)
+        configuration = self.level_configurations[level - 1]
+        dwell = self.settings.perception.min_dwell_s
+        if configuration == self._stream.configuration or now - self._switched_at_s < dwell - 1e-9:
+            return
+        self._flops_done += self._stream.flops
+        episode.metrics.level_switch(now, level, configuration)
+        self._stream = self._new_stream(configuration)
+        self._switched_at_s = now
+
+    @property
+    def perception_flops(self) -> float:
+        """FP32-equivalent FLOPs of this episode's perception: detectors (every stream) and
+        the level source's classifications."""
+        detectors = self._flops_done + (self._stream.flops if self._stream is not None else 0.0)
+        return detectors + (self.level_source.flops if self.level_source is not None else 0.0)
+
     def _lateral(self, ego) -> float:
         """The ego's lateral position from the centre of lane 0."""
         return ego.lane * self.lane_width_m + ego.lateral_offset_m
 
     def _frame(self):
         """This frame's ground truth, fed to perception; occlusion only where a detector runs."""
+        if self.level_source is not None and self._stream is not None:
+            self._predict_level()
         frame = snapshot(
             self.world.sensor,
             self.backend.time_s,
@@ -522,8 +655,9 @@ class DrivingEnv(gym.Env):
         if terminated or truncated:
             self.last_episode = episode.metrics.finish(
                 self.backend.energy_wh(),
-                self._stream.flops if self._stream is not None else 0.0,
+                self.perception_flops,
                 self.device,
+                classifier_flops=self.level_source.flops if self.level_source else 0.0,
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info

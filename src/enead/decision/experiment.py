@@ -59,7 +59,9 @@ class Settings:
     threads: int = spec(1, help="torch CPU threads of the learner", min=1, max=64)
 
 
-def _make_env(settings: EnvSettings, split: str, shared: dict, cache_dir) -> DrivingEnv:
+def _make_env(
+    settings: EnvSettings, split: str, shared: dict, cache_dir, level_source=None
+) -> DrivingEnv:
     return DrivingEnv(
         settings,
         split=split,
@@ -68,6 +70,7 @@ def _make_env(settings: EnvSettings, split: str, shared: dict, cache_dir) -> Dri
         zoo=shared["perception"],
         device=shared["device"],
         cache_dir=cache_dir,
+        level_source=level_source,
     )
 
 
@@ -205,9 +208,10 @@ def _drive(acting, env: DrivingEnv, route: int, seed: int) -> dict[str, Any]:
 
 def _init_eval(arguments: tuple) -> None:
     global _eval_env
-    settings, split, shared, cache_dir = arguments
+    settings, split, shared, cache_dir, make_level_source = arguments
     torch.set_num_threads(1)
-    _eval_env = _make_env(settings, split, shared, cache_dir)
+    source = make_level_source() if make_level_source is not None else None
+    _eval_env = _make_env(settings, split, shared, cache_dir, source)
 
 
 def _eval_route(job: tuple) -> dict[str, Any]:
@@ -215,37 +219,58 @@ def _eval_route(job: tuple) -> dict[str, Any]:
     return _drive(acting, _eval_env, route, seed)
 
 
-def evaluate(acting, settings: Settings, context: RunContext) -> list[dict[str, Any]]:
-    """Drive each test route once, greedily, with fixed seeds (route index = seed)."""
-    test = _env(settings.env, "test", context)
+# Seeds of an episode's own randomness (perception noise; SUMO's traffic is the route's):
+# repeat 0 uses the route index, so one repeat is the decision stage's own evaluation.
+REPEAT_SEED_STRIDE = 10_007
+
+
+def evaluate(
+    acting,
+    env_settings: EnvSettings,
+    context: RunContext,
+    *,
+    episodes: int = 0,
+    workers: int = 2,
+    repeats: int = 1,
+    make_level_source=None,
+) -> list[dict[str, Any]]:
+    """Drive each test route ``repeats`` times, greedily, with fixed seeds (route index +
+    repeat x REPEAT_SEED_STRIDE); the first ``episodes`` routes only when it is > 0.
+    ``make_level_source``: a picklable maker of the env's level source (built once per
+    worker process)."""
+    arguments = (
+        env_settings,
+        "test",
+        {k: context.shared[k] for k in ("world", "energy", "perception", "device")},
+        context.cfg.paths.cache_dir,
+        make_level_source,
+    )
+    _init_eval(arguments)  # here too: the routes, and the whole run when it is sequential
+    test = _eval_env
     routes = list(range(len(test.routes)))
-    if settings.eval_episodes:
-        routes = routes[: settings.eval_episodes]
-    acting = acting.eval()
+    if episodes:
+        routes = routes[:episodes]
+    jobs = [(acting.eval(), r, r + k * REPEAT_SEED_STRIDE) for k in range(repeats) for r in routes]
     started = time.perf_counter()
-    if settings.eval_workers <= 1 or len(routes) < 2:
-        episodes = [_drive(acting, test, r, r) for r in routes]
+    if workers <= 1 or len(jobs) < 2:
+        results = [_eval_route(job) for job in jobs]
         test.close()
     else:
         test.close()
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
 
-        arguments = (
-            settings.env,
-            "test",
-            {k: context.shared[k] for k in ("world", "energy", "perception", "device")},
-            context.cfg.paths.cache_dir,
-        )
         with ProcessPoolExecutor(
-            min(settings.eval_workers, len(routes)),
+            min(workers, len(jobs)),
             mp_context=get_context("spawn"),
             initializer=_init_eval,
             initargs=(arguments,),
         ) as pool:
-            episodes = list(pool.map(_eval_route, [(acting, r, r) for r in routes]))
-    log.info("evaluated %d test routes in %.1f s", len(routes), time.perf_counter() - started)
-    return episodes
+            results = list(pool.map(_eval_route, jobs))
+    for job, result in zip(jobs, results, strict=True):
+        result["seed"] = job[2]
+    log.info("drove %d test episodes in %.1f s", len(jobs), time.perf_counter() - started)
+    return results
 
 
 def _plot(output_dir: Path, result: dict[str, Any]) -> None:
@@ -310,8 +335,15 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             "buffer": len(module.buffer),
             "collector_restarts": module.collector_restarts,
         }
+    module.export_policy(context.output_dir / "policy.pt")  # for the end-to-end evaluation
     acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
-    episodes = evaluate(acting, settings, context)
+    episodes = evaluate(
+        acting,
+        settings.env,
+        context,
+        episodes=settings.eval_episodes,
+        workers=settings.eval_workers,
+    )
     result = {
         "emulated": True,
         "agent": settings.agent.name,

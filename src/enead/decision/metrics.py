@@ -8,7 +8,10 @@
 - collisions: episodes that ended in a collision;
 - Ene-D: net driving energy over distance (kWh/100 km; SUMO's battery device on ``sumo``,
   the foundation's model on ``highway``); Ene-P: perception energy over distance
-  (kWh/100 km, emulated FLOPs / eta); distance (km).
+  (kWh/100 km, emulated FLOPs / eta), the difficulty classifier's share included when one
+  runs in the loop; Ene-Q: that share alone; DR: driving range, km per kWh of Ene-D + Ene-P;
+  distance (km);
+- switches per km: perception-configuration switches that predicted levels caused.
 
 Aggregates pool the steps of all episodes (a long episode weighs more), and energy is total
 energy over total distance.
@@ -21,10 +24,22 @@ from dataclasses import asdict
 from typing import Any
 
 from enead.energy.driving import kwh_per_100km
-from enead.energy.perception import ene_p_kwh_per_100km
+from enead.energy.perception import driving_range_km_per_kwh, ene_p_kwh_per_100km
 from enead.world.config import DENSITY_BANDS
 
-METRICS = ("ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p", "distance_km")
+METRICS = (
+    "ttc_r",
+    "vel",
+    "ac",
+    "dec",
+    "collisions",
+    "ene_d",
+    "ene_p",
+    "ene_q",
+    "dr",
+    "switches_per_km",
+    "distance_km",
+)
 
 
 class EpisodeMetrics:
@@ -38,6 +53,19 @@ class EpisodeMetrics:
         self.collided = False
         self.lane_changes = 0
         self.last_lane: int | None = None
+        self.switches = 0  # configuration changes after the first choice
+        self.level_timeline: list[list] = []  # [time_s, predicted level, configuration]
+        self.predictions: dict[int, int] = {}  # predicted level -> classifications
+
+    def predicted(self, level: int) -> None:
+        """One classification in the loop (compared with the route's true level)."""
+        self.predictions[int(level)] = self.predictions.get(int(level), 0) + 1
+
+    def level_switch(self, time_s: float, level: int, configuration) -> None:
+        """A predicted level picked ``configuration`` (the first call: the starting one)."""
+        if self.level_timeline:
+            self.switches += 1
+        self.level_timeline.append([round(float(time_s), 3), int(level), asdict(configuration)])
 
     def add(
         self,
@@ -65,8 +93,17 @@ class EpisodeMetrics:
             self.lane_changes += 1
         self.last_lane = lane
 
-    def finish(self, energy_wh: float | None, perception_flops: float, device) -> dict[str, Any]:
+    def finish(
+        self,
+        energy_wh: float | None,
+        perception_flops: float,
+        device,
+        classifier_flops: float = 0.0,
+    ) -> dict[str, Any]:
+        """The episode's record; ``perception_flops`` includes ``classifier_flops``."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
+        raw["classifier_flops"] = classifier_flops
+        raw["switches"] = self.switches
         route = self.route
         return {
             "route": route.index,
@@ -78,6 +115,8 @@ class EpisodeMetrics:
             "configuration": asdict(self.configuration) if self.configuration else None,
             "level": self.level,
             "lane_changes": self.lane_changes,
+            "level_timeline": self.level_timeline,
+            "predictions": {str(k): v for k, v in sorted(self.predictions.items())},
             "device": device.name,
             **raw,
             **summarise([raw], device),
@@ -105,7 +144,10 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
     energies = [e["energy_wh"] for e in episodes]
     energy = None if any(v is None for v in energies) else sum(energies)
     flops = sum(e["perception_flops"] for e in episodes)
+    classifier_flops = sum(e.get("classifier_flops", 0.0) for e in episodes)
     dec_steps = sum(e["dec_steps"] for e in episodes)
+    ene_d = kwh_per_100km(energy, distance) if energy is not None and distance else math.nan
+    ene_p = ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan
     return {
         "episodes": len(episodes),
         "ttc_r": 100.0 * sum(e["unsafe_steps"] for e in episodes) / steps if steps else math.nan,
@@ -113,8 +155,13 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
         "ac": sum(e["abs_jerk_sum"] for e in episodes) / steps if steps else math.nan,
         "dec": sum(e["dec_sum"] for e in episodes) / dec_steps if dec_steps else 0.0,
         "collisions": sum(int(e["collided"]) for e in episodes),
-        "ene_d": kwh_per_100km(energy, distance) if energy is not None and distance else math.nan,
-        "ene_p": ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan,
+        "ene_d": ene_d,
+        "ene_p": ene_p,
+        "ene_q": ene_p_kwh_per_100km(classifier_flops, distance, device) if distance else math.nan,
+        "dr": driving_range_km_per_kwh(ene_p, ene_d),
+        "switches_per_km": (
+            sum(e.get("switches", 0) for e in episodes) / distance if distance else math.nan
+        ),
         "distance_km": distance,
     }
 

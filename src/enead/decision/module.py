@@ -122,6 +122,43 @@ class _CollectorStream(IterableDataset):
             yield batch
 
 
+# What a policy file keeps of the module's constructor arguments (the networks' shapes and the
+# rule driver's scales); the training budget does not change how the policy acts.
+POLICY_HPARAMS = (
+    "agent",
+    "observation_size",
+    "choices",
+    "params",
+    "warmup_frames",
+    "range_m",
+    "accel_scale_mps2",
+)
+
+
+def load_policy(path) -> nn.Module:
+    """The greedy acting network of a policy file (``policy.pt`` of a decision run):
+    ``(observation, action_mask) -> (lane, params[, collapsed])``, in eval mode."""
+    from pathlib import Path
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no policy file at {path}: a decision run writes <run dir>/policy.pt "
+            "(`python -m enead.train +experiment=decision agent=NAME`)"
+        )
+    try:
+        saved = torch.load(path, map_location="cpu", weights_only=False)
+        hparams, state = saved["hparams"], saved["acting"]
+    except Exception as error:  # a truncated or foreign file
+        raise ValueError(f"{path} is not an EneAD policy file: {error}") from None
+    module = DecisionModule(
+        **hparams, total_frames=0, frames_per_batch=1, updates_per_frame=0.0, learn_start=1
+    )
+    module.acting.load_state_dict(state)
+    acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
+    return acting.eval()
+
+
 def _as_is(batch):
     return batch  # a collected TensorDict is a batch already
 
@@ -384,6 +421,17 @@ class DecisionModule(pl.LightningModule):
         if self._collector is not None:
             self._collector.shutdown()
             self._collector = None
+
+    # -- the trained policy, on its own -------------------------------------------------------
+    def export_policy(self, path) -> None:
+        """Write the greedy policy (constructor arguments + acting weights, no replay buffer
+        or optimiser state: a few hundred kB) for :func:`load_policy`."""
+        import os
+
+        hparams = {k: v for k, v in self.hparams.items() if k in POLICY_HPARAMS}
+        tmp = f"{path}.tmp"
+        torch.save({"format": 1, "hparams": hparams, "acting": self.acting.state_dict()}, tmp)
+        os.replace(tmp, path)
 
     # -- acting without exploration ---------------------------------------------------------
     @torch.no_grad()

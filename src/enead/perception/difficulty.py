@@ -106,6 +106,47 @@ def scenario_levels(
     return _cached_levels("", payload, cache_dir, compute)
 
 
+def dataset_cut_points(
+    records: list[ScenarioRecord],
+    zoo: PerceptionConfig,
+    labeller: str,
+    levels: int,
+    cache_dir: str | Path,
+    seed: int,
+    step_s: float,
+) -> list[float]:
+    """The labeller's NDS boundaries between the levels of a scenario dataset (k - 1 values,
+    descending): NDS >= cuts[0] is level 1, below cuts[-1] level k. Each boundary lies midway
+    between the groups it separates, so the dataset's own scenarios get exactly the levels
+    :func:`scenario_levels` gives them (the classifier's labels and the tuner's instances).
+    Cached under ``<cache_dir>/difficulty/``."""
+    payload = {
+        "cut_points_of": [r.sha256 for r in records],
+        "labeller": labeller_fingerprint(zoo, labeller),
+        "levels": levels,
+        "seed": seed,
+    }
+
+    def compute() -> list[float]:
+        scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
+        ranked = sorted(
+            (s["vehicle_nds"] for s in scores if s["vehicle_nds"] is not None), reverse=True
+        )
+        if len(ranked) < levels:
+            raise ValueError(f"{len(ranked)} scenarios cannot fill {levels} difficulty levels")
+        groups = np.array_split(np.array(ranked), levels)
+        return [float(a[-1] + b[0]) / 2.0 for a, b in zip(groups, groups[1:], strict=False)]
+
+    return _cached_levels("cuts-", payload, cache_dir, compute)
+
+
+def level_of(nds: float | None, cut_points: list[float]) -> int:
+    """The level of an NDS by descending cut points (None: nothing to detect, level 1)."""
+    if nds is None:
+        return 1
+    return 1 + sum(nds < cut for cut in cut_points)
+
+
 def route_levels(
     routes: list[ScenarioSpec],
     world: WorldConfig,
@@ -115,13 +156,16 @@ def route_levels(
     levels: int,
     cache_dir: str | Path,
     seed: int,
+    cut_points: list[float] | None = None,
 ) -> list[int]:
-    """Level per driving route, by the same rule over the route set.
+    """Level per driving route.
 
     Each route is driven once by SUMO's own driver, as the scenario dataset's clips are, and
-    the labeller's vehicle NDS on it ranks it; the ranked routes are cut into ``levels`` equal
-    groups. A route with no vehicle in range has nothing to detect: level 1. Cached under
-    ``<cache_dir>/difficulty/`` (about 0.6-0.75 s per 40-s route to compute).
+    the labeller's vehicle NDS on it gives its level: by ``cut_points`` (a scenario dataset's
+    boundaries, :func:`dataset_cut_points`: the levels the classifier and the tuner know)
+    or, without them, by the same rule over the route set (the ranked routes cut into
+    ``levels`` equal groups). A route with no vehicle in range has nothing to detect: level 1.
+    Cached under ``<cache_dir>/difficulty/`` (about 0.6-0.75 s per 40-s route to compute).
     """
     from dataclasses import asdict
 
@@ -138,6 +182,7 @@ def route_levels(
         "labeller": labeller_fingerprint(zoo, labeller),
         "levels": levels,
         "seed": seed,
+        **({"cut_points": cut_points} if cut_points is not None else {}),
     }
 
     def compute() -> list[int]:
@@ -154,6 +199,8 @@ def route_levels(
             nds.append(
                 vehicle_metrics(gt, detections, clip.frames).nds if len(gt.in_range()) else None
             )
+        if cut_points is not None:
+            return [level_of(value, cut_points) for value in nds]
         return [level or 1 for level in _cut(nds, levels)]
 
     return _cached_levels("routes-", payload, cache_dir, compute)

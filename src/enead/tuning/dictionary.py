@@ -56,3 +56,28 @@ def configurations_by_level(path: str | Path, requirement: float) -> list[dict[s
     if levels != list(range(1, len(levels) + 1)):
         raise ValueError(f"{path}: levels {levels}; expected 1..k without gaps")
     return [by_level[level] for level in levels]
+
+
+def check_exhaustive(path: str | Path) -> None:
+    """Raise ValueError unless the sweep that wrote the dictionary at ``path`` evaluated every
+    configuration of its knob space on every instance (then its dictionary rule ran over the
+    whole space: the exhaustive-search dictionary). Reads the sweep's metrics.json beside it."""
+    import json
+
+    path = Path(path)
+    summary_path = path.parent / "metrics.json"
+    if not summary_path.is_file():
+        raise FileNotFoundError(
+            f"{summary_path} is missing: the tuning sweep that wrote {path} writes it, with "
+            "the evaluations per instance the exhaustiveness check needs"
+        )
+    summary = json.loads(summary_path.read_text())
+    for instance in summary.get("instances", []):
+        size, done = instance.get("space_size"), instance.get("evaluations")
+        if size is None or done is None or done < size:
+            raise ValueError(
+                f"{path}: instance {instance.get('overrides')} evaluated {done} of "
+                f"{size if size is not None else 'an unknown number of'} configurations, so "
+                "its dictionary is not the exhaustive one; tune with "
+                "hydra.sweeper.method=exhaustive or max_evals >= the space size"
+            )

@@ -330,6 +330,7 @@ class TuningSweep:
         return {
             "instance": number,
             "overrides": list(overrides),
+            "space_size": len(configurations),
             "anchors": [configurations[a] for a in s.anchors],
             "history": [
                 {
@@ -385,6 +386,7 @@ class TuningSweep:
                 {
                     "overrides": r["overrides"],
                     "evaluations": sum(h["status"] == "ok" for h in r["history"]),
+                    "space_size": r["space_size"],
                     "failed": sum(h["status"] != "ok" for h in r["history"]),
                     "dictionary": r["dictionary"],
                 }

@@ -1,0 +1,10 @@
+# The driving environment of the decision and end-to-end experiments (one definition, so both
+# drive the same routes). Schema: enead.decision.env.EnvSettings.
+backend: sumo
+routes: {count: 55, duration_s: 40.0}   # the paper's 55 routes, 4:1 train/test
+perception:
+  mode: emulated
+  assignment: level          # each route runs its difficulty level's configuration
+  dictionary: null           # a tuning sweep's dictionary.yaml (make reproduce: the tuning stage's)
+  requirement: ${accuracy.thresholds.${accuracy.default}}   # A6 = 0.74 by default
+  tracking: {coast_s: 1.0}   # object permanence through missed detections; 0 = off
