@@ -11,8 +11,13 @@ from enead.train import available_experiments
 
 from .conftest import run_cli
 
+# experiments and recipes that drive with earlier stages' outputs (policies, classifier,
+# dictionary): test_reproduce runs them with those; here they must name what is missing
+NEEDS_INPUTS = {"end_to_end"}
+RECIPES_NEEDING_INPUTS = {"end_to_end", "accuracy_requirements"}
 
-@pytest.mark.parametrize("name", available_experiments())
+
+@pytest.mark.parametrize("name", sorted(set(available_experiments()) - NEEDS_INPUTS))
 def test_experiment_runs_at_ci_size(tmp_path, name):
     done = run_cli(
         "-m",
@@ -36,6 +41,7 @@ SLOW_RECIPES = {"decision_agents"}
     [
         pytest.param(n, marks=pytest.mark.slow) if n in SLOW_RECIPES else n
         for n in available_sweeps()
+        if n not in RECIPES_NEEDING_INPUTS
     ],
 )
 def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
@@ -51,3 +57,26 @@ def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
 def test_unknown_sweep_lists_the_recipes():
     done = run_cli("-m", "enead.sweep", "nope")
     assert done.returncode != 0 and "available: " in done.stderr
+
+
+@pytest.mark.parametrize(
+    ("framework", "missing"),
+    [
+        ("auto", "end_to_end.policies.rpdqn is not set"),
+        ("enead", "end_to_end.classifier.checkpoint"),
+        ("oracle", "end_to_end.env.perception.dictionary"),
+    ],
+)
+def test_end_to_end_without_its_inputs_names_the_missing_one(tmp_path, framework, missing):
+    done = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=end_to_end",
+        "+smoke=ci",
+        f"framework={framework}",
+        f"hydra.run.dir={tmp_path}",
+        timeout=120,
+    )
+    assert done.returncode == 2, done.stdout[-2000:] + done.stderr[-2000:]
+    assert missing in done.stdout + done.stderr
+    assert not (tmp_path / "metrics.json").exists()

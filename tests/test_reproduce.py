@@ -1,41 +1,96 @@
-"""``make reproduce``: runs the stages that exist, caches finished ones, fakes none."""
+"""``make reproduce``: every stage at CI size, handed on stage to stage, cached, reported."""
 
 from __future__ import annotations
 
 import json
+import re
 
-from enead.reproduce import STAGES, main, stage_built
+from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
+
+from .conftest import REPO
 
 
-def test_runs_built_stages_caches_them_and_lists_the_rest(tmp_path, capsys):
+def summary_keys() -> list[str]:
+    """The keys docs/metrics.md documents for summary.json."""
+    text = (REPO / "docs" / "metrics.md").read_text()
+    section = re.split(r"^## ", text, flags=re.M)
+    (summary,) = [s for s in section if s.startswith("summary.json")]
+    keys = []
+    for row in re.findall(r"^\| (`[^|]+)\|", summary, flags=re.M):
+        first, *more = re.findall(r"`([^`]+)`", row)
+        keys.append(first)
+        parent = first.rsplit(".", 1)[0]
+        keys += [parent + t if t.startswith(".") else t for t in more]
+    return keys
+
+
+def test_the_whole_pipeline_runs_hands_on_its_outputs_caches_and_reports(tmp_path, capsys):
     assert main(["--smoke", "--reports", str(tmp_path)]) == 0
     first = capsys.readouterr().out
-    built = [s for s in STAGES if stage_built(s)]
-    assert built and all(f"{s.name}: done" in first for s in built)
-    for stage in built:
-        metrics = json.loads((tmp_path / "smoke" / stage.name / "metrics.json").read_text())
-        assert metrics["smoke"] is True
+    run = tmp_path / "smoke"
+    assert all(f"{s.name}: done" in first for s in STAGES)
+    for stage in STAGES:
+        folders = [run / stage.name / job for job in stage.jobs] or [run / stage.name]
+        for folder in folders:
+            assert json.loads((folder / "metrics.json").read_text())["smoke"] is True
     # the tuning stage's dictionary reads back as one configuration per level, for the zoo
     from enead.config import compose_groups
     from enead.perception.configuration import Configuration
     from enead.tuning.dictionary import configurations_by_level
 
-    dictionary = next((tmp_path / "smoke" / "tuning").rglob("dictionary.yaml"))
+    dictionary = run / "tuning" / "dictionary.yaml"
     zoo = compose_groups("perception")[1]["perception"]
     by_level = configurations_by_level(dictionary, 0.74)
     assert len(by_level) == 2  # +smoke=ci tunes two levels
     for knobs in by_level:
         Configuration.from_knobs(knobs, zoo)
-    # ... and the decision stage drove each test route with its level's answer from it
-    decision = json.loads((tmp_path / "smoke" / "decision" / "metrics.json").read_text())
-    for episode in decision["episodes"]:
+    # ... the decision stage drove each test route with its level's answer from it
+    for agent in ("enead", "rpdqn"):
+        decision = json.loads((run / "decision" / agent / "metrics.json").read_text())
+        assert decision["agent"] == agent and (run / "decision" / agent / "policy.pt").is_file()
+        for episode in decision["episodes"]:
+            assert episode["configuration"] == by_level[episode["level"] - 1]
+    # ... the Oracle drove each route with its true level's answer, EneAD with the levels its
+    # classifier predicted in the loop, the baselines with their fixed configuration
+    end_to_end = {
+        f: json.loads((run / "end_to_end" / f / "metrics.json").read_text()) for f in FRAMEWORKS
+    }
+    for episode in end_to_end["oracle"]["episodes"]:
         assert episode["configuration"] == by_level[episode["level"] - 1]
-    report = (tmp_path / "smoke" / "report.md").read_text()
+    enead = end_to_end["enead"]
+    assert enead["in_loop_classifier"]["classifications"] > 0
+    for episode in enead["episodes"]:
+        assert sum(episode["predictions"].values()) >= 1
+        for _, level, knobs in episode["level_timeline"]:
+            assert knobs == by_level[level - 1]
+        assert 0 < episode["classifier_flops"] < episode["perception_flops"]
+    assert end_to_end["auto"]["perception"]["configurations"] == [
+        {"model": "bevfusion", "skip": 0, "interpolation": "linear"}
+    ]
+    assert {f: end_to_end[f]["policy"] for f in FRAMEWORKS} == {
+        **{f: "rpdqn" for f in ("auto", "sparse", "quantize", "distill", "ecofusion")},
+        "enead": "enead",
+        "oracle": "enead",
+    }
+    # the report: summary.json with every documented key, each framework and band
+    summary = json.loads((run / "summary.json").read_text())
+    from .test_train import has_key
+
+    missing = [k for k in summary_keys() if not has_key(summary, k)]
+    assert not missing, f"documented in docs/metrics.md but not in summary.json: {missing}"
+    assert list(summary["frameworks"]) == list(FRAMEWORKS)
+    auto, ours = summary["frameworks"]["auto"], summary["frameworks"]["enead"]
+    for band, ratio in summary["ene_p_reduction_vs_auto"].items():
+        assert ratio == auto[band]["ene_p"] / ours[band]["ene_p"]
+    assert sorted(summary["requirements"]) == list(REQUIREMENTS)
+    report = (run / "report.md").read_text()
+    figures = re.findall(r"!\[[^]]*\]\((figures/[^)]+)\)", report)
+    assert len(figures) >= 5 and all((run / f).is_file() for f in figures)
+    for table in ("end_to_end", "requirements", "configurations", "decision"):
+        assert (run / "tables" / f"{table}.csv").is_file()
     for stage in STAGES:
-        expected = "done" if stage in built else "not built yet"
-        assert f"| {stage.name} | {expected} |" in report
-        if stage not in built:  # never faked: no folder, no metrics
-            assert not (tmp_path / "smoke" / stage.name).exists()
+        assert f"| {stage.name} | done |" in report
+    # a rerun finds every stage cached
     assert main(["--smoke", "--reports", str(tmp_path)]) == 0
     second = capsys.readouterr().out
-    assert all(f"{s.name}: cached" in second for s in built)
+    assert all(f"{s.name}: cached" in second for s in STAGES)

@@ -27,6 +27,7 @@ ci_sizes:
       scenarios: {count: 8, duration_s: 4.0}
       images_per_scenario: 4
       tile_hw: [32, 32]
+      levels: 2         # as the CI tuning: the end-to-end loop maps levels to its dictionary
     epochs: 1
     batch_size: 16
     latency_runs: 3
@@ -43,3 +44,9 @@ ci_sizes:
       learn_start: 200
       updates_per_frame: 0.5
     eval_workers: 1
+  end_to_end:           # the decision's CI routes, 2 test routes, one drive each
+    env:
+      routes: {count: 10, duration_s: 8.0}
+      perception:
+        dataset: {count: 8, duration_s: 4.0}   # the CI classifier's and tuner's dataset
+    repeats: 1

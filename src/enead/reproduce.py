@@ -2,8 +2,10 @@
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
-same config files is cached, so an interrupted reproduction resumes where it stopped. Stages
-whose experiment is not built yet are listed as such, never faked.
+same config files (and input files) is cached, so an interrupted reproduction resumes at the
+stage where it stopped; a multirun stage (a sweeps/ recipe, joblib launcher) reruns while
+any job's metrics.json is missing, and a decision job then resumes from its checkpoint. At the end
+enead.report.end_to_end writes report.md, summary.json, figures/ and tables/.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from enead import __version__
-from enead.config import config_dir
+from enead.config import config_dir, sweeps_dir
 
 
 @dataclass(frozen=True)
@@ -27,10 +29,28 @@ class Stage:
     experiment: str
     what: str
     sweep: bool = False  # a Hydra multirun (its sweeper writes metrics.json into the folder)
+    # a multirun recipe of sweeps/ whose jobs write <folder>/<job>/metrics.json
+    recipe: str | None = None
+    jobs: tuple[str, ...] = ()
     # (config key, file of an earlier stage relative to reports/<run>/): passed as overrides,
     # and the files' contents are part of the cache key
     inputs: tuple[tuple[str, str], ...] = ()
 
+    def finished(self, folder: Path) -> bool:
+        if self.recipe:
+            return all((folder / job / "metrics.json").is_file() for job in self.jobs)
+        return (folder / "metrics.json").is_file()
+
+
+DICTIONARY = "tuning/dictionary.yaml"
+FRAMEWORKS = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
+REQUIREMENTS = tuple(f"A{i}" for i in range(1, 9))
+_END_TO_END_INPUTS = (
+    ("end_to_end.env.perception.dictionary", DICTIONARY),
+    ("end_to_end.policies.enead", "decision/enead/policy.pt"),
+    ("end_to_end.policies.rpdqn", "decision/rpdqn/policy.pt"),
+    ("end_to_end.classifier.checkpoint", "classifier/checkpoints/last.ckpt"),
+)
 
 # In data-flow order: world -> perception -> (classifier, tuning) -> decision -> pipeline.
 STAGES = (
@@ -43,10 +63,27 @@ STAGES = (
     Stage(
         "decision",
         "decision",
-        "robust decision: regularised P-DQN and baselines",
-        inputs=(("decision.env.perception.dictionary", "tuning/dictionary.yaml"),),
+        "robust decision: EneAD's and RP-DQN's policies, trained side by side",
+        recipe="decision_policies",
+        jobs=("enead", "rpdqn"),
+        inputs=(("decision.env.perception.dictionary", DICTIONARY),),
     ),
-    Stage("end_to_end", "end_to_end", "EneAD against the paper's baselines"),
+    Stage(
+        "end_to_end",
+        "end_to_end",
+        "EneAD against the paper's baselines and the Oracle, one job per framework",
+        recipe="end_to_end",
+        jobs=FRAMEWORKS,
+        inputs=_END_TO_END_INPUTS,
+    ),
+    Stage(
+        "requirements",
+        "end_to_end",
+        "EneAD end to end at the accuracy requirements A1..A8",
+        recipe="accuracy_requirements",
+        jobs=REQUIREMENTS,
+        inputs=_END_TO_END_INPUTS,
+    ),
 )
 
 
@@ -64,6 +101,8 @@ def config_fingerprint() -> str:
 
 
 def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
+    from enead import sweep
+
     overrides = [f"+experiment={stage.experiment}"] + (["+smoke=ci"] if smoke else [])
     inputs = {}
     for config_key, relative in stage.inputs:
@@ -71,14 +110,20 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
         if not path.is_file():
             raise SystemExit(f"stage {stage.name} needs {path} (written by an earlier stage)")
         overrides.append(f"{config_key}={path}")
-        inputs[relative] = hashlib.sha256(path.read_bytes()).hexdigest()
+        inputs[relative] = _file_hash(path)
     key = {"overrides": overrides, "configs": config_fingerprint(), "inputs": inputs}
+    if stage.recipe:
+        key["recipe"] = (sweeps_dir() / f"{stage.recipe}.yaml").read_text()
     record = folder / "stage.json"
-    if (folder / "metrics.json").is_file() and record.is_file():
+    if stage.finished(folder) and record.is_file():
         if json.loads(record.read_text()) == key:
             return "cached", 0.0
     start = time.perf_counter()
-    if stage.sweep:
+    if stage.recipe:  # the recipe names the experiment; ours must agree
+        command = sweep.command(stage.recipe, [*overrides[1:], f"hydra.sweep.dir={folder}"])
+        if f"+experiment={stage.experiment}" not in command:
+            raise SystemExit(f"sweeps/{stage.recipe}.yaml does not run {stage.experiment}")
+    elif stage.sweep:
         command = [
             sys.executable,
             "-m",
@@ -90,10 +135,18 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     else:
         command = [sys.executable, "-m", "enead.train", *overrides, f"hydra.run.dir={folder}"]
     done = subprocess.run(command)
-    if done.returncode != 0:
+    if done.returncode != 0 or not stage.finished(folder):
         raise SystemExit(f"stage {stage.name} failed (exit {done.returncode}); see {folder}")
     record.write_text(json.dumps(key) + "\n")
     return "done", time.perf_counter() - start
+
+
+def _file_hash(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as stream:  # checkpoints are hundreds of MB: in chunks
+        for block in iter(lambda: stream.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -104,33 +157,27 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     run_name = args.run or ("smoke" if args.smoke else "default")
     root = Path(args.reports).resolve() / run_name
-    built = [s for s in STAGES if stage_built(s)]
-    missing = [s for s in STAGES if not stage_built(s)]
+    missing = [s.experiment for s in STAGES if not stage_built(s)]
+    if missing:  # every stage exists; a missing file is a broken install
+        raise SystemExit(f"conf/experiment/ lacks {sorted(set(missing))}: reinstall EneAD")
     print(f"EneAD reproduction '{run_name}' -> {root}")
-    lines = [
-        f"# EneAD reproduction: {run_name}",
-        "",
-        "| stage | status | metrics |",
-        "|---|---|---|",
-    ]
-    for index, stage in enumerate(built, start=1):
-        print(f"[{index}/{len(built)}] {stage.name}: {stage.what} ...", flush=True)
+    stages: dict[str, dict] = {}
+    started = time.perf_counter()
+    for index, stage in enumerate(STAGES, start=1):
+        print(f"[{index}/{len(STAGES)}] {stage.name}: {stage.what} ...", flush=True)
         status, seconds = run_stage(stage, root / stage.name, args.smoke)
         print(
-            f"[{index}/{len(built)}] {stage.name}: {status}"
+            f"[{index}/{len(STAGES)}] {stage.name}: {status}"
             + (f" in {seconds:.0f} s" if status == "done" else ""),
             flush=True,
         )
-        lines.append(
-            f"| {stage.name} | {status} | [{stage.name}/metrics.json]({stage.name}/metrics.json) |"
-        )
-    for stage in missing:
-        lines.append(f"| {stage.name} | not built yet | - |")
-    if missing:
-        print("not built yet: " + ", ".join(f"{s.name} ({s.what})" for s in missing))
-    root.mkdir(parents=True, exist_ok=True)
-    (root / "report.md").write_text("\n".join(lines) + "\n")
-    print(f"report: {root / 'report.md'}")
+        stages[stage.name] = {"status": status, "seconds": seconds, "what": stage.what}
+    from enead.report.end_to_end import write_report
+    from enead.utils.run import write_json_atomic
+
+    write_json_atomic(root / "stages.json", stages)
+    write_report(root, stages)
+    print(f"all stages in {time.perf_counter() - started:.0f} s; report: {root / 'report.md'}")
     return 0
 
 

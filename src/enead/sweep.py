@@ -35,7 +35,8 @@ def command(name: str, extra: list[str]) -> list[str]:
             f"{path}: a recipe has 'experiment' and optional 'overrides' keys only"
             + (f" (unknown: {sorted(unknown)})" if unknown else "")
         )
-    overrides = [str(o) for o in recipe.get("overrides", [])]
+    # unresolved: an override may carry an interpolation for the job (hydra.sweep.subdir)
+    overrides = [str(o) for o in OmegaConf.to_container(recipe, resolve=False).get("overrides", [])]
     return [
         sys.executable,
         "-m",

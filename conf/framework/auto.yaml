@@ -1,0 +1,8 @@
+# @package end_to_end.framework
+# Auto (the paper's baseline): BEVFusion at the full 20 Hz, driven by RP-DQN (RBP-DQN).
+name: auto
+label: "Auto: BEVFusion at full rate + RP-DQN"
+policy: rpdqn
+perception:
+  assignment: draw
+  configurations: [{model: bevfusion, skip: 0, interpolation: linear}]

@@ -1,0 +1,8 @@
+# @package end_to_end.framework
+# Distill (the paper's baseline): the DistillBEV student (BEVDepth R50 distilled from MVP).
+name: distill
+label: "Distill: DistillBEV student at full rate + RP-DQN"
+policy: rpdqn
+perception:
+  assignment: draw
+  configurations: [{model: distillbev, skip: 0, interpolation: linear}]

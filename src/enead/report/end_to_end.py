@@ -1,0 +1,688 @@
+"""The reproduction report: every stage's results side by side, beside the paper's.
+
+``python -m enead.report reports/<run>`` (``make reproduce`` calls it at the end) reads the
+stage folders of a reproduction run and writes into the run folder:
+
+- ``summary.json``, fixed keys (docs/metrics.md): ``frameworks`` -> name -> band (``low``,
+  ``medium``, ``high``, ``overall``) -> {ene_p, ene_d, dr, ttc_r, vel, ac, dec, collisions,
+  ...}; ``ene_p_reduction_vs_auto``, ``dr_increase_vs_auto_pct`` and ``oracle_gap`` -> band
+  -> EneAD's figure; ``requirements`` -> A1..A8 -> {threshold, ene_p, ene_d, ttc_r, ...};
+  ``targets`` (measured against the paper's claims); ``stages``;
+- ``report.md`` with every table and each figure embedded, the figures as PNG under
+  ``figures/`` and the tables as CSV under ``tables/``.
+
+Every number comes from the stage outputs of this run (emulated perception on the embedded
+SUMO world); the paper's figures are quoted beside them, never used to produce them.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import shutil
+from pathlib import Path
+from typing import Any
+
+from enead.energy.perception import driving_range_km_per_kwh
+from enead.utils.run import write_json_atomic
+
+BANDS = ("low", "medium", "high", "overall")
+METRIC_KEYS = (
+    "ene_p",
+    "ene_d",
+    "dr",
+    "ttc_r",
+    "vel",
+    "ac",
+    "dec",
+    "collisions",
+    "episodes",
+    "ene_q",
+    "switches_per_km",
+    "distance_km",
+)
+COLUMNS = (  # (key, header, format)
+    ("ene_p", "Ene-P (kWh/100 km)", ".4f"),
+    ("ene_d", "Ene-D (kWh/100 km)", ".2f"),
+    ("dr", "DR (km/kWh)", ".3f"),
+    ("ttc_r", "TTC-R (%)", ".2f"),
+    ("vel", "VEL (m/s)", ".2f"),
+    ("ac", "AC (m/s^3)", ".2f"),
+    ("dec", "DEC (m/s^2)", ".2f"),
+    ("collisions", "collisions", "d"),
+    ("episodes", "episodes", "d"),
+)
+FRAMEWORK_ORDER = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
+PAPER = {
+    "ene_p_reduction_vs_auto": (1.9, 3.5),
+    "dr_increase_vs_auto_pct": (3.9, 8.5),
+    "oracle_gap_max": 1.15,  # the issue's target (the paper reports no Oracle)
+    "switches_per_km": 2.3,
+    "configurations": {  # the paper's configuration table at A6 (levels 1-4)
+        1: "SparseBEV, skip 5, prediction",
+        2: "SparseFusion, skip 2, linear",
+        3: "SparseFusion, skip 0",
+        4: "BEVFusion-e, skip 0",
+    },
+}
+
+
+# -- reading the run ----------------------------------------------------------------------
+def _load(path: Path) -> dict[str, Any] | None:
+    return json.loads(path.read_text()) if path.is_file() else None
+
+
+def _jobs(folder: Path) -> dict[str, dict[str, Any]]:
+    """metrics.json of every job folder of a multirun stage, by folder name."""
+    if not folder.is_dir():
+        return {}
+    return {
+        p.name: metrics
+        for p in sorted(folder.iterdir())
+        if p.is_dir() and (metrics := _load(p / "metrics.json")) is not None
+    }
+
+
+def _band_metrics(test: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    out = {band: _pick(values) for band, values in test["bands"].items()}
+    out["overall"] = _pick(test["overall"])
+    return out
+
+
+def _pick(values: dict[str, Any]) -> dict[str, Any]:
+    return {k: values.get(k) for k in METRIC_KEYS}
+
+
+def _ratio(numerator, denominator) -> float | None:
+    if numerator is None or denominator is None or not denominator or math.isnan(denominator):
+        return None
+    return numerator / denominator
+
+
+def summarise(root: Path) -> dict[str, Any]:
+    """The summary.json content of the run folder ``root``."""
+    end_to_end = _jobs(root / "end_to_end")
+    frameworks = {name: _band_metrics(metrics["test"]) for name, metrics in end_to_end.items()}
+    frameworks = {k: frameworks[k] for k in sorted(frameworks, key=_framework_rank)}
+    auto, enead, oracle = (frameworks.get(k, {}) for k in ("auto", "enead", "oracle"))
+    bands = [b for b in BANDS if b in enead and b in auto]
+    reduction = {b: _ratio(auto[b]["ene_p"], enead[b]["ene_p"]) for b in bands}
+    dr_increase = {}
+    for b in bands:
+        ratio = _ratio(enead[b]["dr"], auto[b]["dr"])
+        dr_increase[b] = None if ratio is None else 100.0 * (ratio - 1.0)
+    # the share of the DR change that perception alone makes: Ene-D held at Auto's
+    dr_perception = {}
+    for b in bands:
+        ours = driving_range_km_per_kwh(enead[b]["ene_p"], auto[b]["ene_d"])
+        ratio = _ratio(ours, auto[b]["dr"])
+        dr_perception[b] = None if ratio is None else 100.0 * (ratio - 1.0)
+    gap = {
+        b: _ratio(enead[b]["ene_p"], oracle[b]["ene_p"])
+        for b in BANDS
+        if b in enead and b in oracle
+    }
+    requirements = {}
+    for name, metrics in _jobs(root / "requirements").items():
+        overall = metrics["test"]["overall"]
+        requirements[name] = {
+            "threshold": metrics["perception"]["requirement"],
+            **_pick(overall),
+        }
+    requirements = dict(sorted(requirements.items()))
+    loop = (end_to_end.get("enead") or {}).get("in_loop_classifier")
+    return {
+        "emulated": True,
+        "run": root.name,
+        "frameworks": frameworks,
+        "ene_p_reduction_vs_auto": reduction,
+        "dr_increase_vs_auto_pct": dr_increase,
+        "dr_increase_perception_only_pct": dr_perception,
+        "oracle_gap": gap,
+        "requirements": requirements,
+        "in_loop_classifier": loop,
+        "targets": _targets(frameworks, reduction, dr_increase, gap),
+        "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
+    }
+
+
+def _framework_rank(name: str) -> tuple[int, str]:
+    order = FRAMEWORK_ORDER.index(name) if name in FRAMEWORK_ORDER else len(FRAMEWORK_ORDER)
+    return order, name
+
+
+def _targets(frameworks, reduction, dr_increase, gap) -> dict[str, Any]:
+    """The paper's claims (and the issue's Oracle target), measured: overall figures."""
+    enead = frameworks.get("enead", {}).get("overall")
+    auto = frameworks.get("auto", {}).get("overall")
+    if not enead or not auto:
+        return {}
+    low, high = PAPER["ene_p_reduction_vs_auto"]
+    dr_low, dr_high = PAPER["dr_increase_vs_auto_pct"]
+    bands = [b for b in ("low", "medium", "high") if reduction.get(b) is not None]
+    return {
+        "ene_p_reduction_vs_auto": _range_claim([reduction[b] for b in bands], low, high),
+        "dr_increase_vs_auto_pct": _range_claim([dr_increase[b] for b in bands], dr_low, dr_high),
+        "ttc_r_vs_auto": {
+            "enead": enead["ttc_r"],
+            "auto": auto["ttc_r"],
+            "met": enead["ttc_r"] <= auto["ttc_r"],
+        },
+        "ac_vs_auto": {"enead": enead["ac"], "auto": auto["ac"], "met": enead["ac"] <= auto["ac"]},
+        "dec_vs_auto": {
+            "enead": enead["dec"],
+            "auto": auto["dec"],
+            "met": enead["dec"] <= auto["dec"],
+        },
+        "no_collisions": {
+            "enead": enead["collisions"],
+            "auto": auto["collisions"],
+            "met": enead["collisions"] == 0,
+        },
+        "oracle_gap": {
+            "measured": gap.get("overall"),
+            "target_max": PAPER["oracle_gap_max"],
+            "met": gap.get("overall") is not None and gap["overall"] <= PAPER["oracle_gap_max"],
+        },
+    }
+
+
+def _range_claim(measured: list, low: float, high: float) -> dict[str, Any]:
+    """A claimed range against per-band values: met when every band reaches ``low``;
+    ``relation`` says per band whether it is below, within or above the range."""
+    relation = [
+        None if v is None else "below" if v < low else "above" if v > high else "within"
+        for v in measured
+    ]
+    return {
+        "measured": measured,
+        "paper": [low, high],
+        "relation": relation,
+        "met": (None not in relation and "below" not in relation) if relation else None,
+    }
+
+
+# -- writing ------------------------------------------------------------------------------
+def _cell(value: Any, form: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if form == "d":
+        return str(int(value))
+    return format(value, form)
+
+
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    return [
+        "| " + " | ".join(header) + " |",
+        "|" + "---|" * len(header),
+        *["| " + " | ".join(row) + " |" for row in rows],
+        "",
+    ]
+
+
+def _csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    writer.writerows(rows)
+    path.write_text(buffer.getvalue())
+
+
+def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> None:
+    """The paper's figures: one bar chart per metric, frameworks grouped by density band."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    metrics = [c for c in COLUMNS if c[0] not in ("episodes", "collisions")]
+    bands = [b for b in BANDS if any(b in f for f in frameworks.values())]
+    names = list(frameworks)
+    figure, axes = plt.subplots(2, 4, figsize=(17, 7))
+    width = 0.8 / max(1, len(names))
+    for axis, (key, header, _) in zip(axes.flat, metrics, strict=False):
+        for offset, name in enumerate(names):
+            values = [frameworks[name].get(b, {}).get(key) for b in bands]
+            values = [np.nan if v is None else v for v in values]
+            axis.bar(
+                np.arange(len(bands)) + (offset - (len(names) - 1) / 2) * width,
+                values,
+                width=width,
+                label=name,
+            )
+        axis.set_xticks(range(len(bands)), bands)
+        axis.set_title(header)
+    axes.flat[-1].axis("off")
+    axes.flat[0].legend(fontsize=7, ncol=2)
+    figure.suptitle("End to end per density band (embedded SUMO world, emulated perception)")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _requirement_plot(path: Path, requirements: dict[str, dict[str, Any]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(requirements)
+    figure, axes = plt.subplots(1, 3, figsize=(13, 3.6))
+    for axis, (key, header) in zip(
+        axes,
+        (("ene_p", "Ene-P (kWh/100 km)"), ("ene_d", "Ene-D (kWh/100 km)"), ("ttc_r", "TTC-R (%)")),
+        strict=True,
+    ):
+        values = [requirements[n].get(key) for n in names]
+        axis.plot(names, [math.nan if v is None else v for v in values], "o-")
+        axis.set_title(header)
+        axis.set_xlabel("accuracy requirement")
+    figure.suptitle("EneAD end to end at the accuracy requirements A1..A8")
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _tuning_curve(path: Path, results: dict[str, Any]) -> None:
+    """Normalised hypervolume of each level's evaluations so far (BO with meta-surrogate)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from enead.tuning.ehvi import hypervolume
+
+    figure, axis = plt.subplots(figsize=(6, 3.8))
+    for instance in results.get("instances", []):
+        points = [
+            (h["values"]["flops_per_s"], h["values"]["vehicle_nds"])
+            for h in instance["history"]
+            if h["status"] == "ok"
+        ]
+        if len(points) < 2:
+            continue
+        values = np.array(points, dtype=float)
+        scale = np.array([values[:, 0].max(), 1.0])
+        # minimise both: FLOPs / max and 1 - NDS, reference point (1.1, 1.1)
+        normal = np.column_stack([values[:, 0] / scale[0], 1.0 - values[:, 1]])
+        curve = [hypervolume(normal[: i + 1], np.array([1.1, 1.1])) for i in range(len(normal))]
+        curve = np.array(curve) / max(curve[-1], 1e-12)
+        axis.plot(np.arange(1, len(curve) + 1), curve, label=" ".join(instance["overrides"]))
+    axis.set_xlabel("evaluations")
+    axis.set_ylabel("hypervolume / final")
+    axis.set_title(f"tuning curves ({results.get('method')}, meta={results.get('meta')})")
+    axis.legend(fontsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=110)
+    plt.close(figure)
+
+
+def _figure(lines: list[str], name: str, caption: str) -> None:
+    lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
+
+
+def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) -> dict[str, Any]:
+    """Write summary.json, report.md, figures/ and tables/ into ``root``; returns the summary."""
+    root = Path(root)
+    summary = summarise(root)
+    summary["stages"] = stages or {}
+    figures, tables = root / "figures", root / "tables"
+    figures.mkdir(parents=True, exist_ok=True)
+    tables.mkdir(parents=True, exist_ok=True)
+    lines = [
+        f"# EneAD reproduction: {root.name}",
+        "",
+        "Every number below was measured by this run on EneAD's embedded world: real SUMO traffic "
+        "at 20 Hz, **emulated** detectors calibrated to published figures "
+        "(docs/perception.md), energy by SUMO's EV model and FLOPs / eta. The paper's figures "
+        "(CARLA, real detectors) are quoted beside them and were not used to produce them.",
+        "",
+    ]
+    if stages:
+        lines += ["## Stages", ""]
+        lines += _table(
+            ["stage", "status", "seconds", "outputs"],
+            [
+                [name, s["status"], _cell(s.get("seconds"), ".0f"), f"[{name}/]({name}/)"]
+                for name, s in stages.items()
+            ],
+        )
+    _end_to_end_section(lines, root, summary, figures, tables)
+    _requirements_section(lines, summary, figures, tables)
+    _classifier_section(lines, root, summary, figures)
+    _tuning_section(lines, root, figures, tables)
+    _decision_section(lines, root, figures, tables)
+    text = "\n".join(lines) + "\n"
+    write_json_atomic(root / "summary.json", summary)
+    tmp = root / ".report.md.tmp"
+    tmp.write_text(text)
+    tmp.replace(root / "report.md")
+    return summary
+
+
+def _end_to_end_section(lines, root, summary, figures, tables) -> None:
+    frameworks = summary["frameworks"]
+    lines += ["## End to end: EneAD against the paper's baselines", ""]
+    if not frameworks:
+        lines += ["The end_to_end stage has no results in this run.", ""]
+        return
+    jobs = _jobs(root / "end_to_end")
+    lines += _table(
+        ["framework", "what", "policy", "episodes"],
+        [
+            [
+                name,
+                jobs[name]["label"],
+                jobs[name]["policy"],
+                str(jobs[name]["test"]["overall"]["episodes"]),
+            ]
+            for name in frameworks
+        ],
+    )
+    header = ["framework", "band"] + [c[1] for c in COLUMNS]
+    rows, csv_rows = [], []
+    for name, bands in frameworks.items():
+        for band in BANDS:
+            if band not in bands:
+                continue
+            values = bands[band]
+            rows.append([name, band] + [_cell(values[k], f) for k, _, f in COLUMNS])
+            csv_rows.append([name, band] + [values[k] for k, _, _ in COLUMNS])
+    lines += _table(header, rows)
+    _csv(tables / "end_to_end.csv", header, csv_rows)
+    _bar_charts(figures / "end_to_end_bands.png", frameworks)
+    _figure(lines, "end_to_end_bands.png", "Each metric per density band and framework")
+    lines += ["### Against the paper", ""]
+    rows = []
+    for band in BANDS:
+        if band in summary["ene_p_reduction_vs_auto"]:
+            rows.append(
+                [
+                    band,
+                    _cell(summary["ene_p_reduction_vs_auto"][band], ".2f") + "x",
+                    _cell(summary["dr_increase_vs_auto_pct"].get(band), "+.2f") + " %",
+                    _cell(summary["dr_increase_perception_only_pct"].get(band), "+.3f") + " %",
+                    _cell(summary["oracle_gap"].get(band), ".3f"),
+                ]
+            )
+    lines += _table(
+        [
+            "band",
+            "Ene-P reduction vs Auto (paper 1.9-3.5x)",
+            "DR increase vs Auto (paper 3.9-8.5 %)",
+            "of which perception alone (Ene-D held at Auto's)",
+            "EneAD Ene-P / Oracle's (target <= 1.15)",
+        ],
+        rows,
+    )
+    if summary["targets"]:
+        lines += _claims(summary["targets"])
+    _energy_breakdown(lines, jobs)
+    enead = jobs.get("enead")
+    if enead:
+        overall = enead["test"]["overall"]
+        loop = enead.get("in_loop_classifier") or {}
+        lines += [
+            f"EneAD's classifier ran at {enead['classifier_rate_hz']} Hz in the loop: "
+            f"Ene-Q {_cell(overall['ene_q'], '.2e')} kWh/100 km (inside its Ene-P), "
+            f"{_cell(overall['switches_per_km'], '.2f')} configuration switches per km "
+            f"(paper: 2.3), {_cell(loop.get('accuracy'), '.3f')} of "
+            f"{loop.get('classifications', 0)} classifications equal to the route's true level.",
+            "",
+        ]
+
+
+def _claims(t: dict[str, Any]) -> list[str]:
+    """The paper's claims, measured, as a table with a verdict per row."""
+    verdict = {True: "met", False: "**not met**", None: "-"}
+
+    def pair(key: str, unit: str = "") -> str:
+        return f"{t[key]['enead']:.2f} vs {t[key]['auto']:.2f}{unit}"
+
+    reduction = ", ".join(_cell(v, ".2f") + "x" for v in t["ene_p_reduction_vs_auto"]["measured"])
+    dr = ", ".join(_cell(v, "+.2f") + " %" for v in t["dr_increase_vs_auto_pct"]["measured"])
+    rows = [
+        ["Ene-P reduction vs Auto per band", reduction, "1.9x-3.5x", "ene_p_reduction_vs_auto"],
+        ["DR increase vs Auto per band", dr, "3.9-8.5 %", "dr_increase_vs_auto_pct"],
+        [
+            "TTC-R: EneAD <= Auto",
+            pair("ttc_r_vs_auto", " %"),
+            "as small as Auto's",
+            "ttc_r_vs_auto",
+        ],
+        ["AC: EneAD <= Auto", pair("ac_vs_auto"), "the smallest", "ac_vs_auto"],
+        ["DEC: EneAD <= Auto", pair("dec_vs_auto"), "the smallest", "dec_vs_auto"],
+        [
+            "collisions (EneAD, Auto)",
+            f"{t['no_collisions']['enead']}, {t['no_collisions']['auto']}",
+            "none",
+            "no_collisions",
+        ],
+        [
+            "EneAD's Ene-P / the Oracle's",
+            _cell(t["oracle_gap"]["measured"], ".3f"),
+            "<= 1.15",
+            "oracle_gap",
+        ],
+    ]
+    cells = []
+    for row in rows:
+        claim = t[row[3]]
+        text = verdict[claim["met"]]
+        if claim.get("relation"):  # a range: per band below / within / above it
+            text += " (" + ", ".join(str(r) for r in claim["relation"]) + ")"
+        cells.append(row[:3] + [text])
+    table = _table(["claim", "measured", "paper / target", ""], cells)
+    return table + [
+        "Where a claim is not met, docs/end_to_end.md gives the measured reasons; nothing was "
+        "tuned to match the paper.",
+        "",
+    ]
+
+
+def _configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+    """Seconds of an episode spent in each configuration ("model/skip/interpolation")."""
+
+    def label(knobs):
+        return "none" if knobs is None else "{model} skip {skip} {interpolation}".format(**knobs)
+
+    duration = episode["steps"] * step_s
+    timeline = episode.get("level_timeline") or []
+    if not timeline:
+        return {label(episode["configuration"]): duration}
+    start = timeline[0][0]
+    times = [t - start for t, *_ in timeline] + [duration]
+    out: dict[str, float] = {}
+    for (_, _, knobs), begin, end in zip(timeline, times, times[1:], strict=False):
+        out[label(knobs)] = out.get(label(knobs), 0.0) + max(0.0, end - begin)
+    return out
+
+
+def _energy_breakdown(lines, jobs) -> None:
+    """Where each framework's perception FLOPs go: FLOPs per 20 Hz frame, and for the
+    adaptive ones the share of driving time in each configuration."""
+    rows = []
+    for name in sorted(jobs, key=_framework_rank):
+        episodes = jobs[name]["episodes"]
+        step_s = 0.1  # decision period (env default); 2 perception frames per step
+        frames = sum(e["steps"] * 2 + 1 for e in episodes)  # the reset frame runs too
+        flops = sum(e["perception_flops"] for e in episodes)
+        seconds: dict[str, float] = {}
+        for episode in episodes:
+            for label, value in _configuration_time(episode, step_s).items():
+                seconds[label] = seconds.get(label, 0.0) + value
+        total = sum(seconds.values()) or 1.0
+        shares = ", ".join(
+            f"{label} {100 * value / total:.0f} %"
+            for label, value in sorted(seconds.items(), key=lambda kv: -kv[1])
+        )
+        rows.append([name, _cell(flops / frames / 1e9 if frames else None, ".1f"), shares])
+    lines += [
+        "Where the perception energy goes (FP32-equivalent GFLOPs per 20 Hz frame, "
+        "classifier included, and the share of driving time per configuration):",
+        "",
+    ]
+    lines += _table(["framework", "GFLOPs / frame", "time per configuration"], rows)
+
+
+def _requirements_section(lines, summary, figures, tables) -> None:
+    requirements = summary["requirements"]
+    lines += ["## Accuracy requirements A1..A8 (EneAD end to end)", ""]
+    if not requirements:
+        lines += ["The requirements stage has no results in this run.", ""]
+        return
+    keys = ("threshold", "ene_p", "ene_d", "dr", "ttc_r", "collisions")
+    header = ["requirement", "vehicle NDS >=", "Ene-P", "Ene-D", "DR", "TTC-R (%)", "collisions"]
+    forms = (".2f", ".4f", ".2f", ".3f", ".2f", "d")
+    rows = [
+        [name] + [_cell(v[k], f) for k, f in zip(keys, forms, strict=True)]
+        for name, v in requirements.items()
+    ]
+    lines += _table(header, rows)
+    _csv(
+        tables / "requirements.csv",
+        header,
+        [[n] + [v[k] for k in keys] for n, v in requirements.items()],
+    )
+    _requirement_plot(figures / "requirements.png", requirements)
+    _figure(
+        lines,
+        "requirements.png",
+        "Ene-P, Ene-D and TTC-R at A1..A8 (paper: Fig. 'Effect of Accuracy Requirements')",
+    )
+
+
+def _classifier_section(lines, root, summary, figures) -> None:
+    metrics = _load(root / "classifier" / "metrics.json")
+    lines += ["## Scenario-difficulty classifier", ""]
+    if not metrics:
+        lines += ["The classifier stage has no results in this run.", ""]
+        return
+    test = metrics["test"]
+    lines += _table(
+        [
+            "encoder",
+            "test accuracy (after override)",
+            "argmax",
+            "per scenario",
+            "GFLOPs / image",
+            "Ene-Q at 20 Hz (kWh/100 km)",
+            "CPU latency (ms)",
+        ],
+        [
+            [
+                metrics["encoder"],
+                _cell(test["accuracy"], ".3f"),
+                _cell(test["accuracy_argmax"], ".3f"),
+                _cell(test.get("scenario_accuracy"), ".3f"),
+                _cell(metrics["flops_per_image"] / 1e9, ".3f"),
+                _cell(metrics.get("ene_q_kwh_per_100km"), ".5f"),
+                _cell(metrics["cpu_latency_ms"]["median"], ".1f"),
+            ]
+        ],
+    )
+    lines += [
+        "The paper's table compares Swin-T with ViT, MobileNet and ResNet-50: "
+        "`python -m enead.sweep classifier_encoders` (not part of this run: 24 min on 2 cores).",
+        "",
+    ]
+    image = root / "classifier" / "classifier.png"
+    if image.is_file():
+        shutil.copyfile(image, figures / "classifier.png")
+        _figure(
+            lines,
+            "classifier.png",
+            "Confusion matrix of the test images, one image per level",
+        )
+
+
+def _tuning_section(lines, root, figures, tables) -> None:
+    import yaml
+
+    lines += ["## Knob tuning: the configuration dictionary", ""]
+    path = root / "tuning" / "dictionary.yaml"
+    if not path.is_file():
+        lines += ["The tuning stage has no results in this run.", ""]
+        return
+    data = yaml.safe_load(path.read_text())
+    thresholds = sorted({float(t) for i in data["instances"] for t in i["dictionary"]})
+    header = ["instance"] + [f"NDS >= {t:.2f}" for t in thresholds]
+    rows = []
+    for instance in data["instances"]:
+        answers = {float(t): p for t, p in instance["dictionary"].items()}
+        row = [" ".join(instance["overrides"])]
+        for t in thresholds:
+            p = answers.get(t)
+            row.append("-" if p is None else " ".join(str(v) for v in p.values()))
+        rows.append(row)
+    lines += _table(header, rows)
+    _csv(tables / "configurations.csv", header, rows)
+    lines += [
+        "Each cell: model, frames skipped, interpolation. The paper's table at A6: "
+        + "; ".join(f"level {k}: {v}" for k, v in PAPER["configurations"].items())
+        + ". The tuning curves of the other methods and the transfer curve come from "
+        "`python -m enead.tuning.study` (docs/tuning.md), not part of this run.",
+        "",
+    ]
+    results = _load(root / "tuning" / "optimization_results.json")
+    if results:
+        _tuning_curve(figures / "tuning_curves.png", results)
+        _figure(
+            lines,
+            "tuning_curves.png",
+            "Hypervolume of each level's evaluations so far, as the sweep ran them",
+        )
+
+
+def _decision_section(lines, root, figures, tables) -> None:
+    jobs = _jobs(root / "decision")
+    lines += ["## Robust decision: the trained policies on the test routes", ""]
+    if not jobs:
+        lines += ["The decision stage has no results in this run.", ""]
+        return
+    header = [
+        "agent",
+        "TTC-R (%)",
+        "VEL (m/s)",
+        "AC (m/s^3)",
+        "DEC (m/s^2)",
+        "collisions",
+        "training frames",
+        "training (s)",
+    ]
+    rows = []
+    for name, metrics in jobs.items():
+        o = metrics["test"]["overall"]
+        rows.append(
+            [
+                name,
+                _cell(o["ttc_r"], ".2f"),
+                _cell(o["vel"], ".2f"),
+                _cell(o["ac"], ".2f"),
+                _cell(o["dec"], ".2f"),
+                _cell(o["collisions"], "d"),
+                _cell(metrics["training"]["frames"], "d"),
+                _cell(metrics["training"]["seconds"], ".0f"),
+            ]
+        )
+    lines += _table(header, rows)
+    _csv(tables / "decision.csv", header, rows)
+    lines += [
+        "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
+        "18.31, 1.14, 0.52. All five agents over three seeds: `python -m enead.sweep "
+        "decision_agents` (docs/decision.md).",
+        "",
+    ]
+    for name in jobs:
+        image = root / "decision" / name / "decision.png"
+        if image.is_file():
+            shutil.copyfile(image, figures / f"decision_{name}.png")
+            _figure(
+                lines,
+                f"decision_{name}.png",
+                f"{name}: training curves and test metrics per band",
+            )

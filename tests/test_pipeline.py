@@ -1,0 +1,294 @@
+"""End-to-end pieces: predicted levels switching configurations in the loop, the classifier
+as a level source, policy files, the Oracle's exhaustiveness check, framework configs."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from enead.decision.env import KEEP, DrivingEnv
+from enead.perception.configuration import Configuration
+
+ROUTES = {"count": 10, "duration_s": 8.0}
+CHEAP = {"model": "sparsebev", "skip": 4, "interpolation": "linear"}
+FULL = {"model": "bevfusion", "skip": 0, "interpolation": "linear"}
+
+
+class ScriptedLevels:
+    """A level source that predicts a fixed sequence (one entry per classification)."""
+
+    def __init__(self, levels: list[int], period_s: float, flops: float = 1e9) -> None:
+        self.script, self.period_s, self.flops_each = levels, period_s, flops
+        self.levels = 2
+
+    def reset(self, route) -> None:
+        self.flops, self.count, self.next_s, self.times = 0.0, 0, -math.inf, []
+
+    def due(self, time_s: float) -> bool:
+        return time_s >= self.next_s - 1e-9
+
+    def classify(self, frame) -> int:
+        self.times.append(float(frame.time_s[0]))
+        level = self.script[min(self.count, len(self.script) - 1)]
+        self.count += 1
+        self.flops += self.flops_each
+        self.next_s = float(frame.time_s[0]) + self.period_s
+        return level
+
+
+def keep() -> dict:
+    return {"lane": KEEP, "params": np.zeros((3, 2), dtype=np.float32)}
+
+
+def drive(env: DrivingEnv, route: int = 0) -> dict:
+    env.reset(seed=3, options={"route": route})
+    while True:
+        _, _, terminated, truncated, info = env.step(keep())
+        if terminated or truncated:
+            return info["episode"]
+
+
+def predicted_env(tmp_path, source, **perception) -> DrivingEnv:
+    settings = {
+        "routes": ROUTES,
+        "perception": {"assignment": "predicted", "by_level": [CHEAP, FULL], **perception},
+    }
+    return DrivingEnv(settings, cache_dir=tmp_path, level_source=source)
+
+
+@pytest.mark.sumo
+def test_predicted_levels_switch_the_configuration_and_count_every_flop(tmp_path):
+    source = ScriptedLevels([1, 1, 2, 2, 1, 1, 1, 1, 1], period_s=1.0)
+    env = predicted_env(tmp_path, source)
+    try:
+        episode = drive(env)
+        zoo = env.zoo
+    finally:
+        env.close()
+    # one classification per second of the 8-s route, from its first frame
+    assert source.count == 9 and np.allclose(np.diff(source.times), 1.0, atol=0.051)
+    timeline = episode["level_timeline"]
+    assert [entry[1] for entry in timeline] == [1, 2, 1]  # start, up at 2 s, down at 4 s
+    assert [entry[2] for entry in timeline] == [CHEAP, FULL, CHEAP]
+    assert episode["switches"] == 2
+    assert episode["predictions"] == {"1": 7, "2": 2}
+    # FLOPs: each detector run of each stretch (a switch starts with a key frame) + classifier
+    frames = round(8.0 / 0.05)
+    starts = [round((t - timeline[0][0]) / 0.05) for t, *_ in timeline] + [frames + 1]
+    detector = 0.0
+    for (_, _, knobs), begin, end in zip(timeline, starts, starts[1:], strict=False):
+        model = zoo.model(knobs["model"])
+        runs = math.ceil((end - begin) / (knobs["skip"] + 1))
+        detector += runs * model.cost.gflops_per_run * 1e9
+    assert episode["classifier_flops"] == pytest.approx(9e9)
+    assert episode["perception_flops"] == pytest.approx(detector + 9e9, rel=0.02)
+
+
+@pytest.mark.sumo
+def test_dwell_time_holds_a_configuration_against_rapid_switching(tmp_path):
+    flapping = [1, 2, 1, 2, 1, 2, 1, 2, 1]
+    env = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0))
+    try:
+        assert drive(env)["switches"] == 8
+    finally:
+        env.close()
+    held = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0), min_dwell_s=3.0)
+    try:
+        timeline = drive(held)["level_timeline"]
+    finally:
+        held.close()
+    times = [t for t, *_ in timeline]
+    assert len(times) >= 2 and all(np.diff(times) >= 3.0 - 1e-6)
+
+
+def test_predicted_assignment_needs_a_matching_level_source(tmp_path):
+    with pytest.raises(ValueError, match="needs a level source"):
+        predicted_env(tmp_path, None)
+    with pytest.raises(ValueError, match="predicts 4 difficulty levels.*dictionary has 2"):
+        source = ScriptedLevels([1], 1.0)
+        source.levels = 4
+        predicted_env(tmp_path, source)
+
+
+# -- the classifier as the level source ------------------------------------------------------
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    """A Lightning checkpoint of a tiny (untrained) Swin-T classifier of 2 levels."""
+    import pytorch_lightning as pl
+    from omegaconf import OmegaConf
+
+    from enead.classifier.model import DifficultyClassifier
+    from enead.config import config_dir
+
+    encoder = OmegaConf.to_container(
+        OmegaConf.load(config_dir() / "classifier/encoder/swin_t.yaml")
+    )
+    encoder["kwargs"] = {**encoder["kwargs"], **encoder["tiny_kwargs"]}  # the CI-size Swin-T
+    module = DifficultyClassifier(
+        encoder,
+        {"hidden": [16], "dropout": 0.5},
+        {"passes": 4, "threshold": 0.02},
+        {"lr": 1e-3, "weight_decay": 0.0, "warmup_epochs": 0.0, "label_smoothing": 0.0},
+        2,
+        (64, 96),
+        (0.5, 0.5, 0.5),
+        (0.25, 0.25, 0.25),
+    )
+    path = tmp_path_factory.mktemp("classifier") / "last.ckpt"
+    torch.save(
+        {
+            "state_dict": module.state_dict(),
+            "hyper_parameters": dict(module.hparams),
+            "pytorch-lightning_version": pl.__version__,
+        },
+        path,
+    )
+    return path, module
+
+
+@pytest.mark.sumo
+def test_classifier_source_runs_at_its_rate_and_counts_its_flops(tmp_path, tiny_checkpoint):
+    from enead.classifier.experiment import flops_per_image
+    from enead.pipeline.level_source import ClassifierSourceFactory
+
+    path, module = tiny_checkpoint
+    source = ClassifierSourceFactory(str(path), rate_hz=2.0, lane_width_m=3.75, seed=0)()
+    assert source.levels == 2 and source.tile_hw == (32, 32)
+    env = predicted_env(tmp_path, source)
+    try:
+        episode = drive(env)
+        again = drive(env)
+    finally:
+        env.close()
+    assert source.count == 17  # 8 s at 2 Hz, from the first frame
+    per_image = flops_per_image(module, (64, 96))["total"]
+    assert episode["classifier_flops"] == pytest.approx(17 * per_image)
+    assert sum(episode["predictions"].values()) == 17
+    # the rendered, corrupted images are seeded: the same drive predicts the same levels
+    assert episode["predictions"] == again["predictions"]
+
+
+def test_classifier_source_names_a_missing_checkpoint(tmp_path):
+    from enead.pipeline.level_source import ClassifierLevelSource
+
+    with pytest.raises(FileNotFoundError, match="no classifier checkpoint"):
+        ClassifierLevelSource(tmp_path / "none.ckpt", 1.0, 3.75, 0)
+
+
+# -- policy files ---------------------------------------------------------------------------
+def test_a_policy_file_acts_like_the_module_it_came_from(tmp_path):
+    from enead.decision.module import DecisionModule, load_policy
+
+    module = DecisionModule(
+        {"name": "enead", "target_penalty": 0.4},
+        25,
+        3,
+        2,
+        total_frames=0,
+        frames_per_batch=1,
+        updates_per_frame=0.0,
+        warmup_frames=0,
+        learn_start=1,
+    )
+    torch.nn.init.normal_(next(module.acting.agent.parameters()))  # not the initial weights
+    path = tmp_path / "policy.pt"
+    module.export_policy(path)
+    policy = load_policy(path)
+    observation = torch.randn(8, 25)
+    mask = torch.ones(8, 3, dtype=torch.int8)
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+        expected = module.acting.agent.eval()(observation, mask)
+        got = policy(observation, mask)
+    assert torch.equal(expected[0], got[0]) and torch.allclose(expected[1], got[1])
+    with pytest.raises(FileNotFoundError, match="no policy file"):
+        load_policy(tmp_path / "missing.pt")
+    (tmp_path / "bad.pt").write_bytes(b"not a policy")
+    with pytest.raises(ValueError, match="not an EneAD policy file"):
+        load_policy(tmp_path / "bad.pt")
+
+
+# -- the Oracle's dictionary ----------------------------------------------------------------
+def test_the_oracle_accepts_only_a_whole_space_dictionary(tmp_path):
+    from enead.tuning.dictionary import check_exhaustive
+
+    dictionary = tmp_path / "dictionary.yaml"
+    dictionary.write_text("instances: []\n")
+    with pytest.raises(FileNotFoundError, match="metrics.json is missing"):
+        check_exhaustive(dictionary)
+    summary = {
+        "instances": [
+            {"overrides": ["tune.level=1"], "evaluations": 4, "space_size": 4},
+            {"overrides": ["tune.level=2"], "evaluations": 3, "space_size": 4},
+        ]
+    }
+    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+    with pytest.raises(ValueError, match=r"tune.level=2.*evaluated 3 of 4"):
+        check_exhaustive(dictionary)
+    summary["instances"][1]["evaluations"] = 4
+    (tmp_path / "metrics.json").write_text(json.dumps(summary))
+    check_exhaustive(dictionary)
+
+
+# -- frameworks -----------------------------------------------------------------------------
+PAPER_BASELINES = {  # the issue's frameworks: perception model at full rate, policy
+    "auto": ("bevfusion", "rpdqn"),
+    "sparse": ("sparsebev", "rpdqn"),
+    "quantize": ("bevfusion_fp16", "rpdqn"),
+    "distill": ("distillbev", "rpdqn"),
+    "ecofusion": ("ecofusion", "rpdqn"),
+}
+
+
+@pytest.mark.parametrize(
+    "name", ["auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle"]
+)
+def test_every_framework_composes_into_valid_settings(compose_cfg, name):
+    from omegaconf import OmegaConf
+
+    from enead.config import validate_node
+    from enead.perception.zoo import PerceptionConfig
+    from enead.pipeline.experiment import Settings, framework_env
+
+    cfg = compose_cfg("+experiment=end_to_end", f"framework={name}")
+    OmegaConf.resolve(cfg)
+    settings = validate_node(cfg.end_to_end, Settings, "end_to_end")
+    env = framework_env(settings)
+    assert settings.framework.name == name
+    assert env.perception.level_cuts == "dataset"  # true levels in the classifier's terms
+    zoo = validate_node(cfg.perception, PerceptionConfig, "perception")
+    if name in PAPER_BASELINES:
+        model, policy = PAPER_BASELINES[name]
+        assert env.perception.assignment == "draw" and settings.framework.policy == policy
+        (configuration,) = env.perception.configurations
+        assert Configuration.from_knobs(dict(configuration), zoo) == Configuration(
+            model, 0, "linear"
+        )
+    else:
+        assert settings.framework.policy == "enead"
+        expected = {"enead": "predicted", "oracle": "level"}[name]
+        assert env.perception.assignment == expected
+        assert settings.framework.exhaustive == (name == "oracle")
+    # the same routes as the decision experiment's (its test routes are the policies' unseen ones)
+    decision = compose_cfg("+experiment=decision")
+    assert OmegaConf.to_container(decision.decision.env.routes) == OmegaConf.to_container(
+        cfg.end_to_end.env.routes
+    )
+
+
+def test_in_loop_accuracy_counts_classifications_against_true_levels():
+    from enead.pipeline.experiment import in_loop_accuracy
+
+    episodes = [
+        {"level": 1, "predictions": {"1": 6, "2": 2}},
+        {"level": 2, "predictions": {"2": 1, "1": 1}},
+    ]
+    result = in_loop_accuracy(episodes)
+    assert result["classifications"] == 10 and result["accuracy"] == pytest.approx(0.7)
+    assert result["per_true_level"] == {"1": 0.75, "2": 0.5}
+    assert in_loop_accuracy([{"level": 1, "predictions": {}}]) is None
