@@ -50,10 +50,10 @@ smoke: $(STAMP) ## Every experiment at CI size (+smoke=ci)
 bench: $(STAMP) ## Performance benchmarks (figures go to docs/performance.md by hand, with the command)
 	$(PYTEST) -m benchmark --benchmark-only --benchmark-columns=min,median,mean,rounds
 
-reproduce: $(STAMP) ## The whole EneAD pipeline on the embedded world (stages that exist so far)
+reproduce: $(STAMP) ## The whole EneAD pipeline on the embedded world -> reports/default/report.md
 	$(PY) -m enead.reproduce
 
-reproduce-smoke: $(STAMP) ## The same pipeline at CI size
+reproduce-smoke: $(STAMP) ## The same pipeline at CI size (a few minutes) -> reports/smoke/
 	$(PY) -m enead.reproduce --smoke
 
 clean: ## Remove build outputs and caches (keeps .venv)
