@@ -50,3 +50,18 @@ def test_an_unknown_agent_lists_the_choices(tmp_path):
     assert done.returncode != 0
     message = done.stderr + done.stdout
     assert "agent" in message and "enead" in message and "pddpg" in message
+
+
+def test_test_routes_drive_the_same_in_worker_processes(tmp_path):
+    """Each episode's randomness is seeded by its route and repeat, not by the process that
+    drives it: two evaluation workers give the episodes one process gives."""
+    one = run(tmp_path / "one", "agent=rule")
+    two = run(tmp_path / "two", "agent=rule", "ci_sizes.decision.eval_workers=2")
+    assert one.returncode == 0 and two.returncode == 0, one.stderr[-2000:] + two.stderr[-2000:]
+    first, second = (
+        json.loads((tmp_path / name / "metrics.json").read_text())["episodes"]
+        for name in ("one", "two")
+    )
+    assert [e["seed"] for e in first] == [e["seed"] for e in second] == [0, 1]
+    keys = ("steps", "unsafe_steps", "speed_sum", "perception_flops", "collided")
+    assert [{k: e[k] for k in keys} for e in first] == [{k: e[k] for k in keys} for e in second]

@@ -364,7 +364,7 @@ class DrivingEnv(gym.Env):
         source = self.level_source
         if source is not None:  # the first prediction picks the starting configuration
             source.reset(route)
-            predicted = self._classify(route)
+            predicted = self._classify()
             configuration = self.level_configurations[predicted - 1]
         elif level is not None:
             configuration = self.level_configurations[level - 1]
@@ -425,7 +425,7 @@ class DrivingEnv(gym.Env):
             self.predictor,
         )
 
-    def _classify(self, route) -> int:
+    def _classify(self) -> int:
         """The level source's prediction on the current frame (the truth it renders)."""
         frame = snapshot(
             self.world.sensor,
@@ -448,7 +448,7 @@ class DrivingEnv(gym.Env):
         episode, now = self._episode, self.backend.time_s
         if not self.level_source.due(now):
             return
-        level = self._classify(episode.route)
+        level = self._classify()
         episode.metrics.predicted(level)
         configuration = self.level_configurations[level - 1]
         dwell = self.settings.perception.min_dwell_s

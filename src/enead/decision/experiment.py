@@ -245,18 +245,19 @@ def evaluate(
         context.cfg.paths.cache_dir,
         make_level_source,
     )
-    _init_eval(arguments)  # here too: the routes, and the whole run when it is sequential
-    test = _eval_env
-    routes = list(range(len(test.routes)))
+    from enead.world.scenario import draw_scenarios
+
+    drawn = draw_scenarios(context.shared["world"], env_settings.routes, env_settings.route_seed)
+    routes = list(range(sum(r.split == "test" for r in drawn)))  # the env's test routes
     if episodes:
         routes = routes[:episodes]
     jobs = [(acting.eval(), r, r + k * REPEAT_SEED_STRIDE) for k in range(repeats) for r in routes]
     started = time.perf_counter()
     if workers <= 1 or len(jobs) < 2:
+        _init_eval(arguments)
         results = [_eval_route(job) for job in jobs]
-        test.close()
+        _eval_env.close()
     else:
-        test.close()
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
 
