@@ -353,7 +353,7 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
         )
     _end_to_end_section(lines, root, summary, figures, tables)
     _requirements_section(lines, summary, figures, tables)
-    _classifier_section(lines, root, summary, figures)
+    _classifier_section(lines, root, figures)
     _tuning_section(lines, root, figures, tables)
     _decision_section(lines, root, figures, tables)
     text = "\n".join(lines) + "\n"
@@ -556,7 +556,7 @@ def _requirements_section(lines, summary, figures, tables) -> None:
     )
 
 
-def _classifier_section(lines, root, summary, figures) -> None:
+def _classifier_section(lines, root, figures) -> None:
     metrics = _load(root / "classifier" / "metrics.json")
     lines += ["## Scenario-difficulty classifier", ""]
     if not metrics:
