@@ -121,6 +121,29 @@ def test_corruptions_are_deterministic_and_grow_with_severity():
         corrupt(clean, "fog", 0, 0)
 
 
+def test_fog_keeps_the_benchmark_share_of_the_scene_contrast():
+    """imagecorruptions' fog model: out = (x + c h) m / (m + c). Two scenes under the same
+    haze (same seed, same maximum m) differ by exactly (x1 - x2) m / (m + c) (sensor noise is
+    the same draw and cancels), so the scene keeps m / (m + c) of its contrast; and the veil
+    is visible: light fog moves a rendered scene's pixels by over 30 grey levels on average
+    (albumentations' RandomFog, used before, by 4: no more than the sensor noise)."""
+    from enead.classifier.corruption import FOG_STRENGTH
+
+    rng = np.random.default_rng(0)
+    first = rng.integers(60, 140, (48, 96, 3)).astype(np.uint8)
+    second = rng.integers(60, 140, (48, 96, 3)).astype(np.uint8)
+    first[0, 0], second[0, 0] = 200, 200  # the same maximum m = 200 / 255
+    m = 200 / 255
+    for severity, c in zip((1, 2, 3), FOG_STRENGTH, strict=True):
+        one = corrupt(first, "fog", severity, 11).astype(float)
+        two = corrupt(second, "fog", severity, 11).astype(float)
+        expected = (first.astype(float) - second.astype(float)) * m / (m + c)
+        assert np.abs((one - two) - expected).max() <= 2.0  # rounding of two uint8 images
+    renderer = SurroundRenderer(RoadGeometry(3, 3.75), (48, 64))
+    clean = renderer.render(one_box_clip((20.0, 0.0, 1.4)), 0)
+    assert np.abs(corrupt(clean, "fog", 1, 3).astype(float) - clean).mean() > 30.0
+
+
 def test_levels_are_equal_groups_by_nds_best_first():
     nds = [0.5, 0.1, 0.9, 0.3, 0.7, 0.2, 0.8, 0.4]
     assert assign_levels(nds, 4) == [2, 4, 1, 3, 2, 4, 1, 3]

@@ -80,3 +80,22 @@ def test_local_pretrained_file_is_loaded(tmp_path):
     )
     with pytest.raises(FileNotFoundError, match="no such file"):
         create_encoder(EncoderSettings(pretrained_file=str(tmp_path / "nope.pth")), HW)
+
+
+def test_hflip_mirrors_training_images_only():
+    """hflip = 1 trains on the mirrored image (same loss as feeding it mirrored by hand);
+    validation and test never mirror. Dropout is off (eval) so the losses are comparable."""
+    net = module().eval()
+    net.log = lambda *args, **kwargs: None  # no trainer attached
+    images = torch.randint(0, 256, (3, 3, *HW), dtype=torch.uint8)
+    target = torch.tensor([0, 1, 3])
+
+    def loss(batch_images, stage):
+        with torch.no_grad():
+            return net._step((batch_images, target), stage).item()
+
+    plain, mirrored_by_hand = loss(images, "train"), loss(images.flip(-1), "train")
+    net.hparams.optim["hflip"] = 1.0
+    assert loss(images, "train") == pytest.approx(mirrored_by_hand)
+    assert loss(images, "val") == pytest.approx(plain)
+    assert plain != pytest.approx(mirrored_by_hand)

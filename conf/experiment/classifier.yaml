@@ -20,6 +20,7 @@ classifier:
     tile_hw: [24, 32]     # six 24 x 32 camera tiles -> a 48 x 96 stitched image
     levels: 4             # paper: k = 4
     labeller: sparsebev   # paper: SparseBEV is the unified detector
+    label_reruns: 8       # reruns of the labeller: how reproducible the levels are (reference)
     workers: 2
   manifest: null
   head:
@@ -33,8 +34,9 @@ classifier:
     weight_decay: 0.05
     warmup_epochs: 1.0
     label_smoothing: 0.0
+    hflip: 0.5            # mirror training images left-right with this probability
   epochs: 8
-  batch_size: 64
+  batch_size: 32        # twice the steps of 64 in the same time: from scratch, steps count
   val_share: 0.1
   precision: bf16-mixed
   accelerator: auto

@@ -33,7 +33,13 @@ from typing import Any
 import numpy as np
 
 from enead.config.schemas import VehicleEnergyParams, spec
-from enead.perception.difficulty import assign_levels, labeller_fingerprint, scenario_nds
+from enead.perception.difficulty import (
+    assign_levels,
+    labeller_fingerprint,
+    level_reliability,
+    rerun_levels,
+    scenario_nds,
+)
 from enead.perception.zoo import PerceptionConfig
 from enead.utils.run import stream_seed, write_json_atomic
 from enead.world.config import WorldConfig
@@ -44,7 +50,7 @@ log = logging.getLogger(__name__)
 
 MANIFEST_FORMAT = 1
 MANIFEST_KIND = "enead-classifier-images"
-IMAGE_VERSION = 1  # bump when rendering or corruption changes: a fresh cache folder is used
+IMAGE_VERSION = 2  # bump when rendering or corruption changes: a fresh cache folder is used
 
 
 class ImageDataError(ValueError):
@@ -61,6 +67,12 @@ class ImageSetSettings:
     levels: int = spec(4, help="difficulty levels k (equal groups by NDS)", min=2, max=64)
     labeller: str = spec("sparsebev", help="the unified detector whose NDS sorts the scenarios")
     workers: int = spec(2, help="processes rendering images (and generating clips)", min=0)
+    label_reruns: int = spec(
+        8,
+        help="independent reruns of the labeller that measure how reproducible the levels are"
+        " (0 = skip); they change no label",
+        min=0,
+    )
 
     def __post_init__(self) -> None:
         if len(self.tile_hw) != 2 or min(self.tile_hw) < 8:
@@ -200,6 +212,40 @@ def _valid_images(folder: Path, scenario: dict[str, Any]) -> bool:
     return True
 
 
+def _label_reliability(
+    records: list[ScenarioRecord],
+    levels: list[int],
+    zoo: PerceptionConfig,
+    settings: ImageSetSettings,
+    seed: int,
+    step_s: float,
+    cache_dir: Path,
+) -> dict[str, Any] | None:
+    """How reproducible the levels are (enead.perception.difficulty.level_reliability): the
+    labeller rerun with other emulator seeds on the same scenes, over all scenarios and over
+    the test split (comparable with the classifier's test accuracy). The emulator's random
+    draw is not in the images, so no classifier can beat ``ceiling_accuracy``."""
+    if not settings.label_reruns:
+        return None
+    runs = rerun_levels(
+        records,
+        zoo,
+        settings.labeller,
+        settings.levels,
+        seed,
+        step_s,
+        settings.label_reruns,
+        cache_dir,
+    )
+    test = [i for i, r in enumerate(records) if r.spec.split == "test"]
+    result = {"all": level_reliability(levels, runs, settings.levels)}
+    if test:
+        result["test"] = level_reliability(
+            [levels[i] for i in test], [[run[i] for i in test] for run in runs], settings.levels
+        )
+    return result
+
+
 def build_image_dataset(
     world: WorldConfig,
     energy: VehicleEnergyParams,
@@ -219,7 +265,9 @@ def build_image_dataset(
     key_payload = {
         "scenarios": [r.sha256 for r in records],
         "labeller": labeller_fingerprint(zoo, settings.labeller),
-        "settings": {k: v for k, v in asdict(settings).items() if k not in ("workers",)},
+        "settings": {
+            k: v for k, v in asdict(settings).items() if k not in ("workers", "label_reruns")
+        },
         "image_version": IMAGE_VERSION,
         "seed": seed,
     }
@@ -244,6 +292,7 @@ def build_image_dataset(
         ]
         records, scores = [r for r, _ in kept], [s for _, s in kept]
     levels = assign_levels([s["vehicle_nds"] for s in scores], settings.levels)
+    reliability = _label_reliability(records, levels, zoo, settings, seed, world.step_s, cache_dir)
     tile_hw = (int(settings.tile_hw[0]), int(settings.tile_hw[1]))
     scenarios, todo = {}, []
     for record, score, level in zip(records, scores, levels, strict=True):
@@ -315,6 +364,7 @@ def build_image_dataset(
         "rendered": len(todo),
         "reused": len(records) - len(todo),
         "images": sum(len(s["images"]) for s in ordered),
+        "label_reliability": reliability,
     }
     log.info(
         "image dataset: %d scenarios (%d reused, %d rendered) -> %s",

@@ -44,7 +44,7 @@ class Settings:
     mc: McSettings = spec(McSettings(), help="MC-dropout inference")
     optim: OptimSettings = spec(OptimSettings(), help="optimiser")
     epochs: int = spec(8, help="training epochs", min=1)
-    batch_size: int = spec(64, help="batch size", min=1)
+    batch_size: int = spec(32, help="batch size", min=1)
     val_share: float = spec(
         0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0
     )
@@ -271,6 +271,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         torch.set_num_threads(settings.threads)
     log.info("torch CPU threads: %d", torch.get_num_threads())
     stats: dict[str, Any] = {}
+    reliability = None  # real images come with their labels: nothing to rerun
     if settings.manifest:
         manifest = ImageManifest.load(settings.manifest)
     else:
@@ -282,6 +283,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             context.seed,
             context.cfg.paths.cache_dir,
         )
+        reliability = stats.pop("label_reliability")
     encoder = settings.encoder
     if context.smoke:  # a tiny variant of the same architecture
         encoder = EncoderSettings(
@@ -339,7 +341,10 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             "confusion_matrix": matrix,
             "uncertainty": uncertainty_analysis(decision, truth),
         },
-        "reference": {"condition_oracle_accuracy": condition_oracle_accuracy(manifest)},
+        "reference": {
+            "condition_oracle_accuracy": condition_oracle_accuracy(manifest),
+            "label_reliability": reliability,
+        },
         "flops_per_image": flops["total"],
         "flops": flops,
         "flops_per_image_224": reference,

@@ -86,6 +86,13 @@ class OptimSettings:
     weight_decay: float = spec(0.05, help="decoupled weight decay (AdamW; 0 = Adam)", min=0.0)
     warmup_epochs: float = spec(1.0, help="linear warm-up before the cosine decay", min=0.0)
     label_smoothing: float = spec(0.0, help="cross-entropy label smoothing", min=0.0, max=0.5)
+    hflip: float = spec(
+        0.5,
+        help="probability of mirroring a training image left-right (a mirrored surround view"
+        " has the same weather, light and traffic: the same level)",
+        min=0.0,
+        max=1.0,
+    )
 
 
 class DifficultyClassifier(pl.LightningModule):
@@ -119,6 +126,10 @@ class DifficultyClassifier(pl.LightningModule):
 
     def _step(self, batch, stage: str) -> torch.Tensor:
         images, target = batch
+        flip = self.hparams.optim.get("hflip", 0.0)  # absent in checkpoints before it existed
+        if stage == "train" and flip > 0.0:
+            mirrored = torch.rand(images.shape[0], device=images.device) < flip
+            images = torch.where(mirrored[:, None, None, None], images.flip(-1), images)
         logits = self(images)
         loss = nn.functional.cross_entropy(
             logits.float(), target, label_smoothing=self.hparams.optim["label_smoothing"]

@@ -26,19 +26,20 @@ def scenario_nds(
     records: list[ScenarioRecord],
     zoo: PerceptionConfig,
     labeller: str,
-    cache_dir: Path,
+    cache_dir: Path | None,
     seed: int,
     step_s: float,
 ) -> list[dict[str, float]]:
     """The labeller's vehicle NDS of each scenario (all its 20 Hz frames), with the clip's
     duration and distance driven. NDS is None for a clip with no vehicle within range: it
-    has nothing to detect, so no difficulty to measure."""
+    has nothing to detect, so no difficulty to measure. ``cache_dir`` None keeps the
+    detections in memory only."""
     from enead.perception.configuration import DetectionCache
     from enead.perception.emulator import ground_truth
     from enead.perception.nds import vehicle_metrics
 
     model = zoo.model(labeller)
-    cache = DetectionCache(cache_dir, seed)
+    cache = DetectionCache(cache_dir, seed, memory_items=0 if cache_dir is None else 512)
     scores = []
     for record in records:
         branch = zoo.model(model.branches[record.spec.condition]) if model.branches else model
@@ -68,6 +69,67 @@ def assign_levels(nds: list[float], levels: int) -> list[int]:
         for index in group:
             result[int(index)] = level
     return result
+
+
+def level_reliability(labels: list[int], reruns: list[list[int]], levels: int) -> dict:
+    """How reproducible levels are, from the labels and the levels of independent reruns of
+    the labeller on the same scenes (one list per rerun, aligned with ``labels``).
+
+    - ``retest_agreement``: the mean share of scenarios whose rerun level equals the label.
+    - ``ceiling_accuracy``: the share of scenarios whose label equals the most frequent rerun
+      level (ties: the lower level). A predictor that knows every scene exactly, but not the
+      emulator's random draw behind one label, can do no better than the most probable level;
+      the reruns estimate it independently of the label, so this estimates the highest
+      accuracy any image classifier can reach on these labels (slightly low for few reruns).
+    """
+    if not reruns:
+        raise ValueError("level_reliability needs at least one rerun")
+    label = np.asarray(labels)
+    runs = np.asarray(reruns)
+    if runs.shape[1:] != label.shape:
+        raise ValueError(f"reruns have shape {runs.shape}; expected (reruns, {label.size})")
+    counts = np.stack([(runs == level).sum(axis=0) for level in range(1, levels + 1)])
+    modal = 1 + counts.argmax(axis=0)  # argmax takes the first maximum: the lower level
+    return {
+        "reruns": int(runs.shape[0]),
+        "retest_agreement": float((runs == label).mean()),
+        "ceiling_accuracy": float((modal == label).mean()),
+    }
+
+
+def rerun_levels(
+    records: list[ScenarioRecord],
+    zoo: PerceptionConfig,
+    labeller: str,
+    levels: int,
+    seed: int,
+    step_s: float,
+    reruns: int,
+    cache_dir: str | Path,
+) -> list[list[int | None]]:
+    """The levels of ``reruns`` independent reruns of the labeller on the same scenarios
+    (emulator seeds drawn from ``seed``'s "label-rerun" stream, never ``seed`` itself), each
+    cut by its own NDS ranking as the labels are. Cached under ``<cache_dir>/difficulty/``;
+    the detections stay in memory (a rerun is about 3 s for 160 scenarios)."""
+    from enead.utils.run import stream_seed
+
+    payload = {
+        "reruns_of": [r.sha256 for r in records],
+        "labeller": labeller_fingerprint(zoo, labeller),
+        "levels": levels,
+        "seed": seed,
+        "reruns": reruns,
+    }
+
+    def compute() -> list[list[int | None]]:
+        result = []
+        for rerun in range(reruns):
+            rerun_seed = int(stream_seed(seed, "label-rerun", rerun).generate_state(1)[0])
+            scores = scenario_nds(records, zoo, labeller, None, rerun_seed, step_s)
+            result.append(_cut([s["vehicle_nds"] for s in scores], levels))
+        return result
+
+    return _cached_levels("reruns-", payload, cache_dir, compute)
 
 
 def labeller_fingerprint(zoo: PerceptionConfig, labeller: str) -> list[str]:
