@@ -29,9 +29,14 @@ def test_study_writes_curves_and_summary(tmp_path):
         assert means[0] <= 1.0 and all(
             b <= a + 1e-12 for a, b in zip(means, means[1:], strict=False)
         )
-    assert (
-        "median evaluations to the exhaustive dictionary" in (tmp_path / "summary.md").read_text()
-    )
+    summary = (tmp_path / "summary.md").read_text()
+    assert "median evaluations to the exhaustive dictionary" in summary
+    # every level after the first, from scratch and with both meta priors (CI: 2 levels)
+    for variant in ("from scratch", "the paper's mean", "rank-weighted"):
+        rows = [line for line in summary.splitlines() if line.startswith("| bo, level 2, ")]
+        assert any(variant in row for row in rows), variant
+    transfer = list(csv.DictReader(open(tmp_path / "transfer.csv")))
+    assert {"scratch_mean", "meta_mean", "rank_mean"} <= set(transfer[0])
 
 
 def test_exhaustive_replay_gives_the_cheapest_configuration_meeting_each_threshold():

@@ -9,7 +9,9 @@ is a table look-up and many seeds are cheap:
   computation of the incumbent configurations (the dictionary's answers, cost min-max
   normalised with the instance's anchors) averaged over the accuracy requirements, mean and
   spread over seeds of the mean over levels (the paper's "Normalized C-C");
-- transfer: level 2 with the meta prior of level 1 against level 2 from scratch;
+- transfer: every level after the first tuned with the meta prior of the levels before it
+  (the paper's mean, and rank-weighted) against the same level from scratch; the transfer
+  curve is level 2's;
 - evaluations until each method's dictionary equals the exhaustive one (median over seeds);
 - the table of configurations per level at the default requirement (A6 = 0.74).
 
@@ -36,6 +38,11 @@ from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
 OBJECTIVES = {"flops_per_s": "minimize", "vehicle_nds": "maximize"}
+VARIANT_NAMES = {
+    "scratch": "from scratch",
+    "meta": "meta prior (the paper's mean of the earlier levels)",
+    "rank": "meta prior, rank-weighted (meta_weighting: rank)",
+}
 
 
 def build_table(overrides: list[str], workers: int) -> dict[str, Any]:
@@ -123,9 +130,13 @@ def replay(
     seed: int,
     budget: int,
     prior: np.ndarray | None = None,
+    sources: list[np.ndarray] | None = None,
 ) -> Instance:
-    """One instance tuned against the table by ``method`` for ``budget`` evaluations."""
-    tuner = Instance(space, OBJECTIVES, _anchors(values), seed=seed, prior=prior)
+    """One instance tuned against the table by ``method`` for ``budget`` evaluations (with
+    the meta prior ``prior``, or the rank-weighted ``sources``)."""
+    tuner = Instance(
+        space, OBJECTIVES, _anchors(values), seed=seed, prior=prior, sources=sources or None
+    )
     rng = np.random.default_rng(seed)
     order = [int(i) for i in rng.permutation(len(values))]
     while len(tuner.done) < min(budget, len(values)):
@@ -200,8 +211,9 @@ def main(argv: list[str] | None = None) -> int:
     methods = ["heuristic", "rl", "bo", "random"]
     curves = {m: [] for m in methods}
     reach: dict[str, list] = {m: [] for m in methods}
-    transfer = {"meta": [], "scratch": []}
-    reach_meta = {"meta": [], "scratch": []}
+    variants = ("scratch", "meta", "rank")  # bo from scratch, the paper's mean prior, rank
+    transfer: dict[str, list] = {v: [] for v in variants}  # level 2's curves
+    reach_meta: dict[tuple[int, str], list] = {}
     for seed in range(args.seeds):
         per_level = {m: [] for m in methods}
         for values in levels.values():
@@ -215,16 +227,30 @@ def main(argv: list[str] | None = None) -> int:
                 reach[method].append(evaluations_to_oracle(tuner, oracle, thresholds))
         for method in methods:  # one curve per seed: the mean over the levels
             curves[method].append(np.mean(per_level[method], axis=0).tolist())
-        if 2 in levels:
-            first = replay("bo", space, levels[1], seed, budget)
-            prior = meta_prior([first.function_estimate()])
-            oracle = replay("random", space, levels[2], seed, len(levels[2])).dictionary(thresholds)
-            for name, p in (("meta", prior), ("scratch", None)):
-                tuner = replay("bo", space, levels[2], seed, budget, prior=p)
-                transfer[name].append(
-                    [normalised_cc(tuner, levels[2], thresholds, n) for n in range(2, budget + 1)]
+        # Transfer, as the sweeper tunes the instances: level by level, each meta variant
+        # carrying the estimates of its own earlier levels (level 1 has none: bo from scratch).
+        first = replay("bo", space, levels[min(levels)], seed, budget).function_estimate()
+        carried = {"meta": [first], "rank": [first]}
+        for level in sorted(levels)[1:]:
+            values = levels[level]
+            oracle = replay("random", space, values, seed, len(values)).dictionary(thresholds)
+            tuners = {
+                "scratch": replay("bo", space, values, seed, budget),
+                "meta": replay(
+                    "bo", space, values, seed, budget, prior=meta_prior(carried["meta"])
+                ),
+                "rank": replay("bo", space, values, seed, budget, sources=list(carried["rank"])),
+            }
+            for name, tuner in tuners.items():
+                reach_meta.setdefault((level, name), []).append(
+                    evaluations_to_oracle(tuner, oracle, thresholds)
                 )
-                reach_meta[name].append(evaluations_to_oracle(tuner, oracle, thresholds))
+                if level == 2:
+                    transfer[name].append(
+                        [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
+                    )
+            for name in carried:
+                carried[name].append(tuners[name].function_estimate())
         log.info("seed %d done", seed)
     _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thresholds)
     return 0
@@ -278,7 +304,10 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
         "|---|---|",
     ]
     lines += [f"| {m}, every level | {_median(v, budget)} |" for m, v in reach.items()]
-    lines += [f"| bo, level 2, {k} | {_median(v, budget)} |" for k, v in reach_meta.items() if v]
+    lines += [
+        f"| bo, level {level}, {VARIANT_NAMES[name]} | {_median(v, budget)} |"
+        for (level, name), v in sorted(reach_meta.items())
+    ]
     lines += [
         "",
         f"Exhaustive configuration per level at {a6}:",
