@@ -94,3 +94,25 @@ def test_the_whole_pipeline_runs_hands_on_its_outputs_caches_and_reports(tmp_pat
     assert main(["--smoke", "--reports", str(tmp_path)]) == 0
     second = capsys.readouterr().out
     assert all(f"{s.name}: cached" in second for s in STAGES)
+
+
+def test_a_stage_with_other_settings_starts_afresh_and_an_interrupted_one_resumes(tmp_path):
+    """A stage folder left by other settings (here: a planted checkpoint and another key) is
+    removed before the stage runs, so nothing of it is resumed; a run of the same key that was
+    interrupted (its record written, no metrics.json) keeps its folder and resumes there."""
+    from enead.reproduce import run_stage
+
+    (energy,) = [s for s in STAGES if s.name == "energy"]
+    folder = tmp_path / "energy"
+    (folder / "checkpoints").mkdir(parents=True)
+    (folder / "checkpoints" / "last.ckpt").write_text("another configuration's weights")
+    (folder / "stage.json").write_text(json.dumps({"overrides": ["other"]}) + "\n")
+    assert run_stage(energy, folder, smoke=True)[0] == "done"
+    assert not (folder / "checkpoints").exists() and (folder / "metrics.json").is_file()
+    assert run_stage(energy, folder, smoke=True)[0] == "cached"
+    # interrupted: same record, metrics.json not yet written, a checkpoint to resume from
+    (folder / "metrics.json").unlink()
+    (folder / "checkpoints").mkdir()
+    (folder / "checkpoints" / "last.ckpt").write_text("this run's weights")
+    assert run_stage(energy, folder, smoke=True)[0] == "done"
+    assert (folder / "checkpoints" / "last.ckpt").read_text() == "this run's weights"

@@ -4,7 +4,9 @@ Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
 same config files (and input files) is cached, so an interrupted reproduction resumes at the
 stage where it stopped; a multirun stage (a sweeps/ recipe, joblib launcher) reruns while
-any job's metrics.json is missing, and a decision job then resumes from its checkpoint. At the end
+any job's metrics.json is missing, and a decision job then resumes from its checkpoint. A
+stage whose overrides, configs or inputs changed starts from an empty folder: nothing of the
+old settings' checkpoints or journals is resumed. At the end
 enead.report.end_to_end writes report.md, summary.json, figures/ and tables/.
 """
 
@@ -13,6 +15,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -115,9 +118,17 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     if stage.recipe:
         key["recipe"] = (sweeps_dir() / f"{stage.recipe}.yaml").read_text()
     record = folder / "stage.json"
-    if stage.finished(folder) and record.is_file():
-        if json.loads(record.read_text()) == key:
-            return "cached", 0.0
+    previous = json.loads(record.read_text()) if record.is_file() else None
+    if previous == key and stage.finished(folder):
+        return "cached", 0.0
+    if previous != key and folder.exists():
+        # The folder holds another configuration's outputs: its checkpoints and journals
+        # would be resumed as this run's (a classifier would keep its old weights, a tuning
+        # journal its old evaluations). Only an interrupted run of the same key resumes.
+        print(f"  {folder} holds outputs of other settings or inputs: removed", flush=True)
+        shutil.rmtree(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    record.write_text(json.dumps(key) + "\n")  # first: an interrupted run then resumes
     start = time.perf_counter()
     if stage.recipe:  # the recipe names the experiment; ours must agree
         command = sweep.command(stage.recipe, [*overrides[1:], f"hydra.sweep.dir={folder}"])
@@ -137,7 +148,6 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     done = subprocess.run(command)
     if done.returncode != 0 or not stage.finished(folder):
         raise SystemExit(f"stage {stage.name} failed (exit {done.returncode}); see {folder}")
-    record.write_text(json.dumps(key) + "\n")
     return "done", time.perf_counter() - start
 
 
