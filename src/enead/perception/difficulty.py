@@ -113,13 +113,7 @@ def rerun_levels(
     the detections stay in memory (a rerun is about 3 s for 160 scenarios)."""
     from enead.utils.run import stream_seed
 
-    payload = {
-        "reruns_of": [r.sha256 for r in records],
-        "labeller": labeller_fingerprint(zoo, labeller),
-        "levels": levels,
-        "seed": seed,
-        "reruns": reruns,
-    }
+    payload = {**_labels_key("reruns_of", records, zoo, labeller, levels, seed), "reruns": reruns}
 
     def compute() -> list[list[int | None]]:
         result = []
@@ -154,12 +148,7 @@ def scenario_levels(
     """Level per scenario (None: no vehicle in range), cached as JSON under
     ``<cache_dir>/difficulty/``: every tuning job of a sweep reads the same levels."""
 
-    payload = {
-        "scenarios": [r.sha256 for r in records],
-        "labeller": labeller_fingerprint(zoo, labeller),
-        "levels": levels,
-        "seed": seed,
-    }
+    payload = _labels_key("scenarios", records, zoo, labeller, levels, seed)
 
     def compute() -> list[int | None]:
         scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
@@ -182,12 +171,7 @@ def dataset_cut_points(
     between the groups it separates, so the dataset's own scenarios get exactly the levels
     :func:`scenario_levels` gives them (the classifier's labels and the tuner's instances).
     Cached under ``<cache_dir>/difficulty/``."""
-    payload = {
-        "cut_points_of": [r.sha256 for r in records],
-        "labeller": labeller_fingerprint(zoo, labeller),
-        "levels": levels,
-        "seed": seed,
-    }
+    payload = _labels_key("cut_points_of", records, zoo, labeller, levels, seed)
 
     def compute() -> list[float]:
         scores = scenario_nds(records, zoo, labeller, Path(cache_dir), seed, step_s)
@@ -266,6 +250,23 @@ def route_levels(
         return [level or 1 for level in _cut(nds, levels)]
 
     return _cached_levels("routes-", payload, cache_dir, compute)
+
+
+def _labels_key(
+    name: str,
+    records: list[ScenarioRecord],
+    zoo: PerceptionConfig,
+    labeller: str,
+    levels: int,
+    seed: int,
+) -> dict:
+    """What levels of a scenario set depend on (a cache key; ``name`` keeps the kinds apart)."""
+    return {
+        name: [r.sha256 for r in records],
+        "labeller": labeller_fingerprint(zoo, labeller),
+        "levels": levels,
+        "seed": seed,
+    }
 
 
 def _cut(nds: list[float | None], levels: int) -> list[int | None]:
