@@ -82,3 +82,38 @@ def test_box_corners():
         sorted([(-1, 2), (1, 2), (1, -2), (-1, -2)]),
         atol=1e-9,
     )
+
+
+def test_a_one_frame_snapshot_equals_that_frame_of_a_many_frame_clip():
+    """The closed loop's one-frame fast path (no concatenation, no padding) gives exactly
+    the boxes and occlusion the general many-frame assembly gives for the same frame."""
+    from enead.world.clip import _assemble, ego_row, snapshot
+    from enead.world.config import SensorConfig
+    from enead.world.sim import EgoState, Neighbours
+
+    rng = np.random.default_rng(0)
+
+    def traffic(n):
+        return Neighbours(
+            np.arange(n, dtype=np.int64),
+            rng.integers(0, 3, n).astype(np.int8),
+            np.column_stack(
+                [rng.uniform(4, 12, n), rng.uniform(1.8, 2.9, n), rng.uniform(1.5, 3.5, n)]
+            ),
+            np.column_stack([rng.uniform(-60, 60, n), rng.uniform(-8, 8, n)]),
+            rng.normal(0.0, 0.05, n),
+            rng.uniform(20, 30, n),
+            rng.normal(0.0, 0.2, n),
+        )
+
+    sensor = SensorConfig()
+    ego = EgoState((1.0, 0.5), 0.02, 25.0, 0.1, 1, 0.2, 300.0)
+    frames = [traffic(18), traffic(25)]  # the second frame has more boxes: padding in the clip
+    rows = np.asarray([ego_row(0.05 * i, ego) for i in range(2)], dtype=np.float64)
+    clip = _assemble(sensor, rows, frames, np.zeros(0), np.zeros(2))
+    alone = snapshot(sensor, 0.0, ego, frames[0])
+    first = slice(clip.frame_box_start[0], clip.frame_box_start[1])
+    assert len(alone.box_track) > 5 and alone.box_occlusion.max() > 0.0  # a real test scene
+    for name in ("box_center", "box_size_wlh", "box_yaw_rad", "box_velocity", "box_occlusion"):
+        np.testing.assert_array_equal(getattr(alone, name), getattr(clip, name)[first], name)
+    np.testing.assert_array_equal(alone.box_track, clip.box_track[first])

@@ -38,6 +38,7 @@ class Stage:
     # (config key, file of an earlier stage relative to reports/<run>/): passed as overrides,
     # and the files' contents are part of the cache key
     inputs: tuple[tuple[str, str], ...] = ()
+    overrides: tuple[str, ...] = ()  # the stage's own overrides, after +experiment
 
     def finished(self, folder: Path) -> bool:
         if self.recipe:
@@ -62,7 +63,17 @@ STAGES = (
     Stage("calibrate", "calibrate", "detector emulators against published figures"),
     Stage("predictor", "predictor", "trajectory predictor for the 'prediction' knob"),
     Stage("classifier", "classifier", "scenario-difficulty classifier (Swin-T, MC dropout)"),
-    Stage("tuning", "tune", "knob tuning: multi-objective BO with meta-surrogate", sweep=True),
+    Stage(
+        "tuning",
+        "tune",
+        "knob tuning: multi-objective BO with meta-surrogate",
+        sweep=True,
+        # two configurations per proposal, evaluated by two joblib workers: the jobs are
+        # single-threaded, and with max_evals = the whole space the dictionary is the
+        # exhaustive one whatever the order (batch 1 left one core idle for ~10 minutes);
+        # the clips exist already (scenarios stage), so no generating pool in the workers
+        overrides=("hydra/launcher=local", "hydra.sweeper.batch_size=2", "tune.workers=0"),
+    ),
     Stage(
         "decision",
         "decision",
@@ -106,7 +117,8 @@ def config_fingerprint() -> str:
 def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     from enead import sweep
 
-    overrides = [f"+experiment={stage.experiment}"] + (["+smoke=ci"] if smoke else [])
+    overrides = [f"+experiment={stage.experiment}", *stage.overrides]
+    overrides += ["+smoke=ci"] if smoke else []
     inputs = {}
     for config_key, relative in stage.inputs:
         path = folder.parent / relative

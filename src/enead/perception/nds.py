@@ -73,15 +73,16 @@ class Boxes:
             value = np.asarray(getattr(self, name))
             if value.shape[0] != n:
                 raise ValueError(f"Boxes.{name} has {value.shape[0]} rows, frame has {n}")
-            if value.dtype.kind == "f" and not np.all(np.isfinite(value)):
+            if value.dtype.kind == "f" and not np.isfinite(value).all():
                 row = int(np.flatnonzero(~np.isfinite(value.reshape(n, -1)).all(axis=1))[0])
                 raise ValueError(f"Boxes.{name} row {row} is not finite: {value[row]}")
             setattr(self, name, value)
-        if n and np.any(self.size_wlh <= 0.0):
+        if n and (self.size_wlh <= 0.0).any():
             row = int(np.flatnonzero((self.size_wlh <= 0.0).any(axis=1))[0])
             raise ValueError(f"Boxes.size_wlh row {row} is {self.size_wlh[row]}: sizes must be > 0")
-        order = np.argsort(self.frame, kind="stable")
-        if not np.array_equal(order, np.arange(n)):
+        frame = np.asarray(self.frame)
+        if n > 1 and (frame[1:] < frame[:-1]).any():  # a stable sort leaves ordered rows
+            order = np.argsort(frame, kind="stable")
             for name in BOX_FIELDS:
                 setattr(self, name, getattr(self, name)[order])
 

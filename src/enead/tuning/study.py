@@ -216,11 +216,15 @@ def main(argv: list[str] | None = None) -> int:
     reach_meta: dict[tuple[int, str], list] = {}
     for seed in range(args.seeds):
         per_level = {m: [] for m in methods}
-        for values in levels.values():
+        scratch: dict[int, Instance] = {}  # bo from scratch per level: the transfer reuses it
+        oracles: dict[int, dict[float, int]] = {}
+        for level, values in levels.items():
             full = replay("random", space, values, seed, len(values))
-            oracle = full.dictionary(thresholds)
+            oracle = oracles[level] = full.dictionary(thresholds)
             for method in methods:
                 tuner = replay(method, space, values, seed, budget)
+                if method == "bo":
+                    scratch[level] = tuner
                 per_level[method].append(
                     [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
                 )
@@ -229,13 +233,12 @@ def main(argv: list[str] | None = None) -> int:
             curves[method].append(np.mean(per_level[method], axis=0).tolist())
         # Transfer, as the sweeper tunes the instances: level by level, each meta variant
         # carrying the estimates of its own earlier levels (level 1 has none: bo from scratch).
-        first = replay("bo", space, levels[min(levels)], seed, budget).function_estimate()
+        first = scratch[min(levels)].function_estimate()
         carried = {"meta": [first], "rank": [first]}
         for level in sorted(levels)[1:]:
-            values = levels[level]
-            oracle = replay("random", space, values, seed, len(values)).dictionary(thresholds)
+            values, oracle = levels[level], oracles[level]
             tuners = {
-                "scratch": replay("bo", space, values, seed, budget),
+                "scratch": scratch[level],
                 "meta": replay(
                     "bo", space, values, seed, budget, prior=meta_prior(carried["meta"])
                 ),

@@ -193,20 +193,24 @@ def _assemble(
 ) -> Clip:
     counts = np.array([len(n.track) for n in raw])
     frame_of = np.repeat(np.arange(len(raw)), counts)
-    cat = {
-        name: np.concatenate([getattr(n, name) for n in raw])
-        if counts.sum()
-        else np.zeros((0,) + getattr(raw[0], name).shape[1:], getattr(raw[0], name).dtype)
-        for name in (
-            "track",
-            "vehicle_class",
-            "size_lwh",
-            "front_xy",
-            "heading_rad",
-            "speed_mps",
-            "lateral_speed_mps",
-        )
-    }
+    names = (
+        "track",
+        "vehicle_class",
+        "size_lwh",
+        "front_xy",
+        "heading_rad",
+        "speed_mps",
+        "lateral_speed_mps",
+    )
+    if len(raw) == 1:  # a snapshot (closed loop, every frame): nothing to concatenate
+        cat = {name: np.asarray(getattr(raw[0], name)) for name in names}
+    else:
+        cat = {
+            name: np.concatenate([getattr(n, name) for n in raw])
+            if counts.sum()
+            else np.zeros((0,) + getattr(raw[0], name).shape[1:], getattr(raw[0], name).dtype)
+            for name in names
+        }
     ego_xy, ego_heading = ego[:, 1:3], ego[:, 3]
     centre, yaw, velocity = to_ego_frame(
         ego_xy[frame_of],
@@ -269,6 +273,11 @@ def _occlusion(
     counts = np.bincount(frame_of, minlength=frames)
     if counts.sum() == 0:
         return np.zeros(0)
+    if frames == 1:  # one frame needs no padding (the closed loop's snapshots)
+        valid = np.ones((1, len(frame_of)), dtype=bool)
+        return occlusion(
+            centre[None], yaw[None], size_lwh[None], valid, sensor.height_m, sensor.occlusion_rays
+        )[0]
     width = int(counts.max())
     order_in_frame = np.arange(len(frame_of)) - np.repeat(np.cumsum(counts) - counts, counts)
     result = np.zeros(len(frame_of))
