@@ -6,6 +6,8 @@
 # `make reproduce` passes its own stages' outputs; `python -m enead.report RUN_DIR` compares.
 experiment: end_to_end
 overrides:
-  - framework=auto,sparse,quantize,distill,ecofusion,enead,oracle
+  # EneAD first: its job is the longest (the classifier runs in the loop), and started last
+  # it would run alone while the other worker idles
+  - framework=enead,oracle,auto,sparse,quantize,distill,ecofusion
   - hydra/launcher=local        # joblib, 2 workers (conf/hydra/launcher/local.yaml)
   - hydra.sweep.subdir=${end_to_end.framework.name}

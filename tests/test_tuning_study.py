@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 
 import numpy as np
+import pytest
 
 from enead.tuning.study import main, normalised_cc, replay
 from enead.tuning.surrogate import DiscreteSpace
@@ -47,3 +48,19 @@ def test_exhaustive_replay_gives_the_cheapest_configuration_meeting_each_thresho
     # normalised by the anchors' costs 0.5 and 9.0
     want = np.mean([(1.5 - 0.5) / 8.5, (4.5 - 0.5) / 8.5, (9.0 - 0.5) / 8.5])
     assert normalised_cc(tuner, values, [0.6, 0.75, 0.9], 6) == want
+
+
+def test_study_takes_its_own_requirements_and_refuses_bad_ones(tmp_path, capsys):
+    assert main(["--smoke", "--seeds", "1", "--out", str(tmp_path), "--thresholds", "0.5,0.3"]) == 0
+    summary = (tmp_path / "summary.md").read_text()
+    assert "Requirements (vehicle NDS): 0.3, 0.5" in summary
+    assert "per level at 0.5:" in summary  # the one nearest A6 = 0.74
+    for bad, message in (
+        ("0.5,1.2", "not [1.2]"),
+        ("0.5,x", "separated by commas"),
+        (",", "in (0, 1)"),
+    ):
+        with pytest.raises(SystemExit):
+            main(["--smoke", "--out", str(tmp_path / "bad"), "--thresholds", bad])
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "bad").exists()  # refused before anything is written

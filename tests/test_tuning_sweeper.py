@@ -115,6 +115,7 @@ def test_too_many_failures_stop_with_a_message(tmp_path):
         ("hydra.sweeper.params.skip='interval(0,5)'", "continuous intervals are not supported"),
         ("+hydra.sweeper.requirements.map=[0.5]", "requirements.map: not an objective"),
         ("hydra.sweeper.anchors=[['model=tiny'],['model=large','skip=0']]", "outside the space"),
+        ("hydra.sweeper.fallback=cheapest", "fallback = 'cheapest'; allowed"),
     ],
 )
 def test_bad_config_is_a_clear_error_at_setup(tmp_path, override, message):
@@ -203,3 +204,56 @@ def test_results_are_written_after_each_instance(tmp_path):
     results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
     assert [i["overrides"] for i in results["instances"]] == [["level=1"]]
     assert len(results["instances"][0]["history"]) == 4
+
+
+def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_path):
+    """NDS 0.8 is out of reach (the toy's best is 0.76): most_accurate answers the best
+    configuration evaluated; a finished sweep's dictionary re-derived from its results under
+    either rule, nothing rerun, equals what the sweeper itself writes under that rule."""
+    from enead.tuning.dictionary import main, rederive
+
+    toy = _toy_objectives()
+    common = [
+        "hydra.sweeper.method=exhaustive",
+        "hydra.sweeper.max_evals=18",
+        "hydra.sweeper.instances=[['level=2']]",
+        "hydra.sweeper.requirements.nds=[0.6,0.8]",
+        # the highest-computation anchor made a less accurate one, so the two rules differ
+        "hydra.sweeper.anchors=[['model=small','skip=5'],['model=medium','skip=0']]",
+    ]
+    answers = {}
+    for rule in ("most_accurate", "highest_cost"):
+        folder, done = sweep(tmp_path, *common, f"hydra.sweeper.fallback={rule}", name=rule)
+        assert done.returncode == 0, done.stderr[-3000:]
+        written = yaml.safe_load((folder / "dictionary.yaml").read_text())["instances"][0]
+        answers[rule] = written["dictionary"]
+        for other in ("most_accurate", "highest_cost"):
+            again = rederive(folder / "optimization_results.yaml", other)["instances"][0]
+            if other == rule:
+                assert again["dictionary"] == written["dictionary"]
+    # the independent reference: the toy's own objectives over its whole space
+    space = [(m, s) for m in ("small", "medium", "large") for s in range(6)]
+    cheapest = min(
+        (c for c in space if toy(*c, 2)["nds"] >= 0.6), key=lambda c: toy(*c, 2)["flops"]
+    )
+    best = max(space, key=lambda c: (toy(*c, 2)["nds"], -toy(*c, 2)["flops"]))
+    assert best == ("large", 0)
+    for rule, unmet in (("most_accurate", best), ("highest_cost", ("medium", 0))):
+        got = {t: (p["model"], p["skip"]) for t, p in answers[rule].items()}
+        assert got == {"0.6": cheapest, "0.8": unmet}, rule
+    # the command line writes the re-derived file; a missing file is named
+    out = tmp_path / "again" / "dictionary.yaml"
+    results = tmp_path / "highest_cost" / "optimization_results.yaml"
+    assert main([str(results), "--fallback", "most_accurate", "--out", str(out)]) == 0
+    assert yaml.safe_load(out.read_text())["instances"][0]["dictionary"] == answers["most_accurate"]
+    with pytest.raises(SystemExit):
+        main([str(tmp_path / "nope.yaml"), "--fallback", "most_accurate", "--out", str(out)])
+
+
+def _toy_objectives():
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("toy_tune", APP)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.objectives

@@ -81,3 +81,88 @@ def check_exhaustive(path: str | Path) -> None:
                 "its dictionary is not the exhaustive one; tune with "
                 "hydra.sweeper.method=exhaustive or max_evals >= the space size"
             )
+
+
+def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
+    """The dictionary of a finished sweep under another fallback rule, from the evaluations
+    in its ``optimization_results.yaml`` (or ``.json``): no configuration is run again. The
+    thresholds are those the sweep answered; ties go to the earlier job."""
+    import json
+
+    import yaml
+
+    from enead.tuning.engine import dictionary_answers
+
+    path = Path(results)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no tuning results at {path} (<sweep dir>/optimization_results.yaml)"
+        )
+    data = (
+        json.loads(path.read_text()) if path.suffix == ".json" else yaml.safe_load(path.read_text())
+    )
+    if not isinstance(data, dict) or "instances" not in data:
+        raise ValueError(f"{path}: not a sweep's optimization results (instances: [...])")
+    if "objectives" not in data:
+        raise ValueError(
+            f"{path}: written before the results named their objectives; rerun the sweep "
+            "(its journal resumes: nothing is evaluated again)"
+        )
+    instances = []
+    for instance in data["instances"]:
+        done = [h for h in instance["history"] if h["status"] == "ok"]
+        params = {h["job"]: h["params"] for h in done}
+        answers = dictionary_answers(
+            [(h["job"], h["values"]) for h in done],
+            data["objectives"],
+            [float(t) for t in instance["dictionary"]],
+            highest=None,
+            fallback=fallback,
+        )
+        highest = instance["anchors"][1]
+        instances.append(
+            {
+                "overrides": instance["overrides"],
+                "dictionary": {
+                    str(t): (params[job] if job is not None else highest)
+                    for t, job in answers.items()
+                },
+            }
+        )
+    return {"fallback": fallback, "instances": instances}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import os
+    import tempfile
+
+    import yaml
+
+    from enead.tuning.engine import FALLBACKS
+
+    parser = argparse.ArgumentParser(
+        prog="python -m enead.tuning.dictionary",
+        description="Re-derive a tuning sweep's configuration dictionary under another rule "
+        "for the requirements no configuration meets (no evaluation is rerun).",
+    )
+    parser.add_argument("results", help="<sweep dir>/optimization_results.yaml")
+    parser.add_argument("--fallback", choices=FALLBACKS, required=True)
+    parser.add_argument("--out", required=True, help="the dictionary.yaml to write")
+    args = parser.parse_args(argv)
+    try:
+        dictionary = rederive(args.results, args.fallback)
+    except (FileNotFoundError, ValueError) as error:
+        parser.exit(2, f"error: {error}\n")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(dir=out.parent, suffix=".yaml")
+    with os.fdopen(handle, "w") as stream:
+        yaml.safe_dump(dictionary, stream, sort_keys=False)
+    os.replace(tmp, out)
+    print(f"{out}: {len(dictionary['instances'])} instances, fallback {args.fallback}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -36,8 +36,50 @@ REFERENCE = np.array([1.1, 1.1])
 DIRECTIONS = ("minimize", "maximize")
 
 
+# What the dictionary answers for a requirement that no evaluated configuration meets: the
+# paper's rule (the highest-computation configuration), or the most accurate one evaluated.
+FALLBACKS = ("highest_cost", "most_accurate")
+
+
 class TuningError(ValueError):
     """A bad tuning setup or evaluation; the message names what is wrong."""
+
+
+def dictionary_answers(
+    observations: list[tuple[Any, dict[str, float]]],
+    objectives: dict[str, str],
+    thresholds: list[float],
+    highest: Any,
+    fallback: str = "highest_cost",
+) -> dict[float, Any]:
+    """The configuration dictionary's rule over (key, values) observations, keys sortable
+    (ties: the lower key): per threshold of the quality objective the lowest-cost one that
+    meets it; when none does, ``highest`` (the highest-computation anchor, the paper's rule)
+    or, with ``fallback="most_accurate"``, the best quality observed (ties: lower cost)."""
+    if fallback not in FALLBACKS:
+        raise TuningError(f"fallback = {fallback!r}; allowed: {list(FALLBACKS)}")
+    cost, quality = objectives
+    maximise = objectives[quality] == "maximize"
+    cost_sign = 1.0 if objectives[cost] == "minimize" else -1.0
+    quality_sign = -1.0 if maximise else 1.0
+    result = {}
+    for threshold in thresholds:
+        meeting = [
+            (key, values)
+            for key, values in observations
+            if (values[quality] >= threshold if maximise else values[quality] <= threshold)
+        ]
+        best = min(meeting, key=lambda o: (cost_sign * o[1][cost], o[0]), default=None)
+        if best is not None:
+            result[threshold] = best[0]
+        elif fallback == "most_accurate" and observations:
+            result[threshold] = min(
+                observations,
+                key=lambda o: (quality_sign * o[1][quality], cost_sign * o[1][cost], o[0]),
+            )[0]
+        else:
+            result[threshold] = highest
+    return result
 
 
 @dataclass
@@ -200,22 +242,19 @@ class Instance:
         front = {tuple(p) for p in pareto_front(points)}
         return [o for o, p in zip(self.history, points, strict=True) if tuple(p) in front]
 
-    def dictionary(self, thresholds: list[float]) -> dict[float, int]:
+    def dictionary(
+        self, thresholds: list[float], fallback: str = "highest_cost"
+    ) -> dict[float, int]:
         """Per threshold of the quality objective: the lowest-cost evaluated configuration that
-        meets it; when none does, the highest-computation configuration (the paper's rule)."""
-        cost, quality = self.objectives
-        maximise = self.objectives[quality] == "maximize"
-        result = {}
-        for threshold in thresholds:
-            meeting = [
-                o
-                for o in self.history
-                if (o.values[quality] >= threshold if maximise else o.values[quality] <= threshold)
-            ]
-            sign = 1.0 if self.objectives[cost] == "minimize" else -1.0
-            best = min(meeting, key=lambda o: (sign * o.values[cost], o.index), default=None)
-            result[threshold] = best.index if best is not None else self.anchors[1]
-        return result
+        meets it; when none does, the highest-computation configuration (the paper's rule), or
+        the most accurate one evaluated (``fallback="most_accurate"``)."""
+        return dictionary_answers(
+            [(o.index, o.values) for o in self.history],
+            self.objectives,
+            thresholds,
+            self.anchors[1],
+            fallback,
+        )
 
     def function_estimate(self) -> NDArray:
         """This instance's normalised objective function over every configuration: observed

@@ -190,6 +190,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="outputs/tuning_study")
     parser.add_argument("--smoke", action="store_true", help="CI sizes (+smoke=ci)")
+    parser.add_argument(
+        "--thresholds",
+        type=_thresholds,
+        default=None,
+        help="accuracy requirements (vehicle NDS), comma-separated, each in (0, 1); default: "
+        "A1..A8 of conf/accuracy (levels 3-4 meet none of them: give lower ones to see the "
+        "transfer where the hard levels have a non-trivial dictionary)",
+    )
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     # CI sizes: 8 short clips, 2 levels, linear filling only (no trained predictor needed)
@@ -203,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
     overrides = smoke if args.smoke else []
     table = build_table(overrides, args.workers)
     space = DiscreteSpace.of(table["knobs"])
-    thresholds = [float(t) for t in table["thresholds"]]
+    thresholds = args.thresholds or [float(t) for t in table["thresholds"]]
     levels = {int(k): np.array(v) for k, v in table["levels"].items()}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -259,6 +267,22 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _thresholds(text: str) -> list[float]:
+    try:
+        values = [float(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: give numbers separated by commas, for example 0.60,0.62,0.64"
+        ) from None
+    bad = [v for v in values if not 0.0 < v < 1.0]
+    if not values or bad:
+        raise argparse.ArgumentTypeError(
+            f"{text!r}: every requirement is a vehicle NDS in (0, 1)"
+            + (f"; not {bad}" if bad else "")
+        )
+    return sorted(set(values))
+
+
 def _median(values: list, budget: int) -> str:
     """Median evaluations, a run that never got there counting as more than the budget."""
     reached = [v for v in values if v is not None]
@@ -302,6 +326,8 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
     a6 = min(thresholds, key=lambda t: abs(t - 0.74))
     lines = [
         "# Tuning study (emulated)",
+        "",
+        "Requirements (vehicle NDS): " + ", ".join(f"{t:g}" for t in thresholds),
         "",
         "| method | median evaluations to the exhaustive dictionary |",
         "|---|---|",

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from enead.tuning.baselines import PROPOSERS
-from enead.tuning.engine import Instance, TuningError, meta_prior
+from enead.tuning.engine import FALLBACKS, Instance, TuningError, meta_prior
 from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
@@ -68,6 +68,7 @@ class SweepSettings:
     max_failure_rate: float
     convergence_tolerance: float
     convergence_patience: int
+    fallback: str = "highest_cost"
 
     @classmethod
     def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
@@ -110,7 +111,14 @@ class SweepSettings:
             max_failure_rate=rate,
             convergence_tolerance=float(settings.get("convergence_tolerance", 0.0)),
             convergence_patience=int(settings.get("convergence_patience", 5)),
+            fallback=cls._fallback(settings.get("fallback", "highest_cost")),
         )
+
+    @staticmethod
+    def _fallback(value: Any) -> str:
+        if value not in FALLBACKS:
+            raise TuningError(f"hydra.sweeper.fallback = {value!r}; allowed: {list(FALLBACKS)}")
+        return str(value)
 
     @staticmethod
     def _weighting(value: Any) -> str:
@@ -326,7 +334,7 @@ class TuningSweep:
         s = self.settings
         quality = list(s.objectives)[1]
         thresholds = [float(t) for t in s.requirements.get(quality, [])]
-        dictionary = tuner.dictionary(thresholds) if tuner.history else {}
+        dictionary = tuner.dictionary(thresholds, s.fallback) if tuner.history else {}
         return {
             "instance": number,
             "overrides": list(overrides),
@@ -358,7 +366,13 @@ class TuningSweep:
             )
 
         payload = plain(
-            {"method": self.settings.method, "meta": self.settings.meta, "instances": results}
+            {
+                "method": self.settings.method,
+                "meta": self.settings.meta,
+                "fallback": self.settings.fallback,
+                "objectives": dict(self.settings.objectives),
+                "instances": results,
+            }
         )
         for name, data in (
             ("optimization_results.yaml", payload),

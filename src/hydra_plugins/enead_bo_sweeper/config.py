@@ -34,6 +34,9 @@ class EneadBOSweeperConf:
     # `convergence_patience` proposals in a row (0 = never: run to max_evals).
     convergence_tolerance: float = 0.0
     convergence_patience: int = 5
+    # A requirement no evaluated configuration meets: highest_cost (the paper: the
+    # highest-computation configuration) | most_accurate (the best quality evaluated).
+    fallback: str = "highest_cost"
     # Settings that replace the ones above when the app's config has `smoke: true` (EneAD's
     # +smoke=ci): a CI-sized sweep of the same experiment.
     ci: Any = None
