@@ -116,3 +116,16 @@ def test_a_stage_with_other_settings_starts_afresh_and_an_interrupted_one_resume
     (folder / "checkpoints" / "last.ckpt").write_text("this run's weights")
     assert run_stage(energy, folder, smoke=True)[0] == "done"
     assert (folder / "checkpoints" / "last.ckpt").read_text() == "this run's weights"
+
+
+def test_a_change_of_enead_code_reruns_a_cached_stage(tmp_path, monkeypatch):
+    import enead.reproduce as reproduce
+
+    (energy,) = [s for s in STAGES if s.name == "energy"]
+    folder = tmp_path / "energy"
+    assert reproduce.run_stage(energy, folder, smoke=True)[0] == "done"
+    assert reproduce.run_stage(energy, folder, smoke=True)[0] == "cached"
+    real = reproduce.code_fingerprint()
+    assert real == reproduce.code_fingerprint() and len(real) == 16  # stable
+    monkeypatch.setattr(reproduce, "code_fingerprint", lambda: "edited-emulator")
+    assert reproduce.run_stage(energy, folder, smoke=True)[0] == "done"

@@ -2,10 +2,10 @@
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
-same config files (and input files) is cached, so an interrupted reproduction resumes at the
+same config files, code and input files is cached, so an interrupted reproduction resumes at the
 stage where it stopped; a multirun stage (a sweeps/ recipe, joblib launcher) reruns while
 any job's metrics.json is missing, and a decision job then resumes from its checkpoint. A
-stage whose overrides, configs or inputs changed starts from an empty folder: nothing of the
+stage whose overrides, configs, code or inputs changed starts from an empty folder: nothing of the
 old settings' checkpoints or journals is resumed. At the end
 enead.report.end_to_end writes report.md, summary.json, figures/ and tables/.
 """
@@ -114,6 +114,21 @@ def config_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
+def code_fingerprint() -> str:
+    """A hash of EneAD's own code (the enead package and its sweeper plugin, as installed):
+    a cached stage is rerun when the code that produced it changed, so an edited emulator
+    or agent never reports the old code's results."""
+    import enead
+    import hydra_plugins.enead_bo_sweeper as plugin
+
+    digest = hashlib.sha256()
+    for root in (Path(enead.__file__).parent, Path(plugin.__file__).parent):
+        for path in sorted(root.rglob("*.py")):
+            digest.update(f"{root.name}/{path.relative_to(root)}".encode())
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     from enead import sweep
 
@@ -126,7 +141,12 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
             raise SystemExit(f"stage {stage.name} needs {path} (written by an earlier stage)")
         overrides.append(f"{config_key}={path}")
         inputs[relative] = _file_hash(path)
-    key = {"overrides": overrides, "configs": config_fingerprint(), "inputs": inputs}
+    key = {
+        "overrides": overrides,
+        "configs": config_fingerprint(),
+        "code": code_fingerprint(),
+        "inputs": inputs,
+    }
     if stage.recipe:
         key["recipe"] = (sweeps_dir() / f"{stage.recipe}.yaml").read_text()
     record = folder / "stage.json"
