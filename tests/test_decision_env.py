@@ -253,3 +253,41 @@ def test_tracking_keeps_the_true_leader_in_view_through_missed_detections(tmp_pa
         assert seen > 50
         missing[coast_s] = lost / seen
     assert missing[1.0] < 0.5 * missing[0.0], missing
+
+
+def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_path):
+    """perception.score_nds: the episode's vehicle NDS of what perception reported on every
+    frame (the devkit's algorithm, tested against nuscenes-devkit in test_nds). BEVFusion-e
+    on every frame sees better than SparseBEV on every tenth frame carried forward, as the
+    tuner's offline table ranks them, on the same route with the same actions."""
+    scored = {}
+    for name, configuration in (
+        ("every_frame", {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}),
+        ("every_tenth", {"model": "sparsebev", "skip": 9, "interpolation": "linear"}),
+    ):
+        perception = {"assignment": "draw", "configurations": [configuration], "score_nds": True}
+        env = DrivingEnv(
+            {"routes": {"count": 10, "duration_s": 20.0}, "perception": perception},
+            split="test",
+            cache_dir=tmp_path,
+        )
+        try:
+            env.reset(seed=0, options={"route": 0})
+            done = False
+            while not done:
+                _, _, terminated, truncated, info = env.step(action())
+                done = terminated or truncated
+        finally:
+            env.close()
+        scored[name] = info["episode"]["perception_nds"]
+    assert 0.0 < scored["every_tenth"] < scored["every_frame"] - 0.1 <= 0.9, scored
+    env = DrivingEnv({"routes": ROUTES}, cache_dir=tmp_path)
+    try:
+        env.reset(seed=0, options={"route": 0})
+        done = False
+        while not done:
+            _, _, terminated, truncated, info = env.step(action())
+            done = terminated or truncated
+    finally:
+        env.close()
+    assert np.isnan(info["episode"]["perception_nds"])  # not scored unless asked

@@ -22,6 +22,9 @@ end_to_end:
       level_cuts: dataset
       dataset: {count: 160, duration_s: 20.0}   # +experiment=scenarios' dataset (cached)
       dataset_seed: ${seed}
+      # every frame's perception scored against the truth (vehicle NDS per episode): does a
+      # configuration meet the requirement it was picked for, in the loop?
+      score_nds: true
   policies: {enead: null, rpdqn: null, pdqn: null, pddpg: null}   # agent -> policy.pt
   classifier:
     checkpoint: null

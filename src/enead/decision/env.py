@@ -51,7 +51,7 @@ from enead.decision.observation import (
 from enead.decision.reward import RewardSettings, reward_terms, total
 from enead.perception.configuration import Configuration
 from enead.perception.emulator import ground_truth
-from enead.perception.nds import Boxes
+from enead.perception.nds import BOX_FIELDS, Boxes
 from enead.perception.tracking import ObjectTracker, TrackingSettings
 from enead.utils.run import stream_seed
 from enead.world.clip import snapshot
@@ -118,6 +118,12 @@ class PerceptionSettings:
     )
     score_threshold: float = spec(
         0.3, help="detections scoring below this are dropped", min=0.0, max=1.0
+    )
+    score_nds: bool = spec(
+        False,
+        help="score the perceived boxes of every frame against the truth: vehicle NDS per "
+        "episode by the devkit's algorithm (does the configuration meet its requirement in "
+        "the loop?); occlusion is then computed on skipped frames too",
     )
     min_dwell_s: float = spec(
         0.0,
@@ -200,6 +206,25 @@ class _Episode:
     impact_until_s: float = -math.inf
     track_speed: dict[int, float] = field(default_factory=dict)
     metrics: EpisodeMetrics | None = None
+    # perception.score_nds: every frame's truth and perceived boxes (frame = index in episode)
+    truth: list[Boxes] = field(default_factory=list)
+    perceived: list[Boxes] = field(default_factory=list)
+
+    def score(self, truth: Boxes, perceived: Boxes) -> None:
+        frame = len(self.truth)
+        for boxes, into in ((truth, self.truth), (perceived, self.perceived)):
+            fields = {name: getattr(boxes, name) for name in BOX_FIELDS}
+            fields["frame"] = np.full(len(boxes), frame, dtype=int)
+            into.append(Boxes.trusted(**fields))
+
+    def scored_nds(self) -> float | None:
+        """Vehicle NDS of the perception over the episode's frames (None: nothing to see)."""
+        from enead.perception.nds import vehicle_metrics
+
+        truth = Boxes.concat(self.truth)
+        if not len(truth):
+            return None
+        return float(vehicle_metrics(truth, Boxes.concat(self.perceived), len(self.truth)).nds)
 
 
 class DrivingEnv(gym.Env):
@@ -479,10 +504,13 @@ class DrivingEnv(gym.Env):
             self.backend.time_s,
             self.backend.ego(),
             self.backend.neighbours(),
-            with_occlusion=self._stream is not None and self._stream.detects_next,
+            with_occlusion=self._stream is not None
+            and (self._stream.detects_next or self.settings.perception.score_nds),
         )
         if self._stream is not None:
             self._stream.advance(frame)
+            if self.settings.perception.score_nds:
+                self._episode.score(ground_truth(frame), self._stream.current())
             if self._tracker is not None:  # every frame, so tracks follow at 20 Hz
                 self._tracked = self._tracker.update(
                     self._detections(),
@@ -658,6 +686,7 @@ class DrivingEnv(gym.Env):
                 self.perception_flops,
                 self.device,
                 classifier_flops=self.level_source.flops if self.level_source else 0.0,
+                perception_nds=episode.scored_nds() if settings.perception.score_nds else None,
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info

@@ -11,7 +11,10 @@
   (kWh/100 km, emulated FLOPs / eta), the difficulty classifier's share included when one
   runs in the loop; Ene-Q: that share alone; DR: driving range, km per kWh of Ene-D + Ene-P;
   distance (km);
-- switches per km: perception-configuration switches that predicted levels caused.
+- switches per km: perception-configuration switches that predicted levels caused;
+- perception NDS (with ``perception.score_nds``): the vehicle NDS of what perception reported
+  on every frame against the truth, per episode (the devkit's algorithm), and its mean over
+  episodes in aggregates.
 
 Aggregates pool the steps of all episodes (a long episode weighs more), and energy is total
 energy over total distance.
@@ -22,6 +25,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict
 from typing import Any
+
+import numpy as np
 
 from enead.energy.driving import kwh_per_100km
 from enead.energy.perception import driving_range_km_per_kwh, ene_p_kwh_per_100km
@@ -39,6 +44,7 @@ METRICS = (
     "dr",
     "switches_per_km",
     "distance_km",
+    "perception_nds",
 )
 
 
@@ -99,10 +105,13 @@ class EpisodeMetrics:
         perception_flops: float,
         device,
         classifier_flops: float = 0.0,
+        perception_nds: float | None = None,
     ) -> dict[str, Any]:
-        """The episode's record; ``perception_flops`` includes ``classifier_flops``."""
+        """The episode's record; ``perception_flops`` includes ``classifier_flops``;
+        ``perception_nds``: the scored vehicle NDS of its perception (perception.score_nds)."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
         raw["classifier_flops"] = classifier_flops
+        raw["perception_nds"] = perception_nds
         raw["switches"] = self.switches
         route = self.route
         return {
@@ -146,6 +155,7 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
     flops = sum(e["perception_flops"] for e in episodes)
     classifier_flops = sum(e.get("classifier_flops", 0.0) for e in episodes)
     dec_steps = sum(e["dec_steps"] for e in episodes)
+    scored = [e["perception_nds"] for e in episodes if e.get("perception_nds") is not None]
     ene_d = kwh_per_100km(energy, distance) if energy is not None and distance else math.nan
     ene_p = ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan
     return {
@@ -163,6 +173,8 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
             sum(e.get("switches", 0) for e in episodes) / distance if distance else math.nan
         ),
         "distance_km": distance,
+        # the mean over scored episodes (each episode's NDS over its own frames)
+        "perception_nds": float(np.mean(scored)) if scored else math.nan,
     }
 
 

@@ -42,6 +42,7 @@ METRIC_KEYS = (
     "ene_q",
     "switches_per_km",
     "distance_km",
+    "perception_nds",
 )
 COLUMNS = (  # (key, header, format)
     ("ene_p", "Ene-P (kWh/100 km)", ".4f"),
@@ -52,6 +53,7 @@ COLUMNS = (  # (key, header, format)
     ("ac", "AC (m/s^3)", ".2f"),
     ("dec", "DEC (m/s^2)", ".2f"),
     ("collisions", "collisions", "d"),
+    ("perception_nds", "perception NDS (scored in the loop)", ".3f"),
     ("episodes", "episodes", "d"),
 )
 FRAMEWORK_ORDER = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
@@ -535,9 +537,18 @@ def _requirements_section(lines, summary, figures, tables) -> None:
     if not requirements:
         lines += ["The requirements stage has no results in this run.", ""]
         return
-    keys = ("threshold", "ene_p", "ene_d", "dr", "ttc_r", "collisions")
-    header = ["requirement", "vehicle NDS >=", "Ene-P", "Ene-D", "DR", "TTC-R (%)", "collisions"]
-    forms = (".2f", ".4f", ".2f", ".3f", ".2f", "d")
+    keys = ("threshold", "perception_nds", "ene_p", "ene_d", "dr", "ttc_r", "collisions")
+    header = [
+        "requirement",
+        "vehicle NDS >=",
+        "perception NDS scored in the loop",
+        "Ene-P",
+        "Ene-D",
+        "DR",
+        "TTC-R (%)",
+        "collisions",
+    ]
+    forms = (".2f", ".3f", ".4f", ".2f", ".3f", ".2f", "d")
     rows = [
         [name] + [_cell(v[k], f) for k, f in zip(keys, forms, strict=True)]
         for name, v in requirements.items()
