@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -280,7 +282,15 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
         finally:
             env.close()
         scored[name] = info["episode"]["perception_nds"]
+        episode = info["episode"]
     assert 0.0 < scored["every_tenth"] < scored["every_frame"] - 0.1 <= 0.9, scored
+    # aggregates pool the episodes' frames: one episode pooled is that episode's own NDS
+    from enead.decision.metrics import SCORED, summarise, without_scored_boxes
+
+    assert summarise([episode], env.device)["perception_nds"] == episode["perception_nds"]
+    (written,) = without_scored_boxes([episode])
+    assert SCORED in episode and SCORED not in written
+    json.dumps(written)  # what metrics.json holds
     env = DrivingEnv({"routes": ROUTES}, cache_dir=tmp_path)
     try:
         env.reset(seed=0, options={"route": 0})
@@ -290,4 +300,4 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
             done = terminated or truncated
     finally:
         env.close()
-    assert np.isnan(info["episode"]["perception_nds"])  # not scored unless asked
+    assert info["episode"]["perception_nds"] is None  # not scored unless asked

@@ -217,14 +217,9 @@ class _Episode:
             fields["frame"] = np.full(len(boxes), frame, dtype=int)
             into.append(Boxes.trusted(**fields))
 
-    def scored_nds(self) -> float | None:
-        """Vehicle NDS of the perception over the episode's frames (None: nothing to see)."""
-        from enead.perception.nds import vehicle_metrics
-
-        truth = Boxes.concat(self.truth)
-        if not len(truth):
-            return None
-        return float(vehicle_metrics(truth, Boxes.concat(self.perceived), len(self.truth)).nds)
+    def scored(self) -> tuple[Boxes, Boxes, int]:
+        """(truth, perceived, frames) of the episode's frames so far."""
+        return Boxes.concat(self.truth), Boxes.concat(self.perceived), len(self.truth)
 
 
 class DrivingEnv(gym.Env):
@@ -686,7 +681,7 @@ class DrivingEnv(gym.Env):
                 self.perception_flops,
                 self.device,
                 classifier_flops=self.level_source.flops if self.level_source else 0.0,
-                perception_nds=episode.scored_nds() if settings.perception.score_nds else None,
+                scored=episode.scored() if settings.perception.score_nds else None,
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info

@@ -23,7 +23,7 @@ import torch
 from enead.config.schemas import spec
 from enead.decision.agents import AgentSettings
 from enead.decision.env import DrivingEnv, EnvSettings
-from enead.decision.metrics import aggregate
+from enead.decision.metrics import aggregate, without_scored_boxes
 from enead.utils.run import RunContext
 
 log = logging.getLogger(__name__)
@@ -352,7 +352,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "perception": settings.env.perception.mode,
         "training": trained,
         "test": aggregate(episodes, context.shared["device"]),
-        "episodes": episodes,
+        "episodes": without_scored_boxes(episodes),
     }
     _plot(context.output_dir, result)
     return result

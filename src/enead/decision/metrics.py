@@ -13,8 +13,8 @@
   distance (km);
 - switches per km: perception-configuration switches that predicted levels caused;
 - perception NDS (with ``perception.score_nds``): the vehicle NDS of what perception reported
-  on every frame against the truth, per episode (the devkit's algorithm), and its mean over
-  episodes in aggregates.
+  on every frame against the truth (the devkit's algorithm), per episode, and in aggregates
+  over the episodes' frames pooled.
 
 Aggregates pool the steps of all episodes (a long episode weighs more), and energy is total
 energy over total distance.
@@ -26,11 +26,13 @@ import math
 from dataclasses import asdict
 from typing import Any
 
-import numpy as np
-
 from enead.energy.driving import kwh_per_100km
 from enead.energy.perception import driving_range_km_per_kwh, ene_p_kwh_per_100km
+from enead.perception.nds import Boxes, concat_frames
 from enead.world.config import DENSITY_BANDS
+
+# an episode record's key for its scored boxes (perception.score_nds): in memory only
+SCORED = "scored_boxes"
 
 METRICS = (
     "ttc_r",
@@ -105,13 +107,13 @@ class EpisodeMetrics:
         perception_flops: float,
         device,
         classifier_flops: float = 0.0,
-        perception_nds: float | None = None,
+        scored: tuple[Boxes, Boxes, int] | None = None,
     ) -> dict[str, Any]:
         """The episode's record; ``perception_flops`` includes ``classifier_flops``;
-        ``perception_nds``: the scored vehicle NDS of its perception (perception.score_nds)."""
+        ``scored``: (truth, perceived, frames) of every frame (perception.score_nds), kept
+        under SCORED for the pooled aggregate and scored here on its own."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
         raw["classifier_flops"] = classifier_flops
-        raw["perception_nds"] = perception_nds
         raw["switches"] = self.switches
         route = self.route
         return {
@@ -129,6 +131,8 @@ class EpisodeMetrics:
             "device": device.name,
             **raw,
             **summarise([raw], device),
+            "perception_nds": _nds(*scored) if scored is not None else None,
+            **({SCORED: scored} if scored is not None else {}),
         }
 
     def _raw(self, distance_km, energy_wh, perception_flops) -> dict[str, Any]:
@@ -155,7 +159,6 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
     flops = sum(e["perception_flops"] for e in episodes)
     classifier_flops = sum(e.get("classifier_flops", 0.0) for e in episodes)
     dec_steps = sum(e["dec_steps"] for e in episodes)
-    scored = [e["perception_nds"] for e in episodes if e.get("perception_nds") is not None]
     ene_d = kwh_per_100km(energy, distance) if energy is not None and distance else math.nan
     ene_p = ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan
     return {
@@ -173,9 +176,32 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
             sum(e.get("switches", 0) for e in episodes) / distance if distance else math.nan
         ),
         "distance_km": distance,
-        # the mean over scored episodes (each episode's NDS over its own frames)
-        "perception_nds": float(np.mean(scored)) if scored else math.nan,
+        "perception_nds": pooled_nds(episodes),
     }
+
+
+def pooled_nds(episodes: list[dict[str, Any]]) -> float:
+    """Vehicle NDS of the scored episodes' frames pooled (as the tuner pools a level's
+    scenarios into one NDS; a mean of per-episode NDS reads lower: each episode's rare
+    classes get an AP of their own); NaN without scored episodes."""
+    parts = [e[SCORED] for e in episodes if e.get(SCORED) is not None]
+    if not parts:
+        return math.nan
+    frames = [p[2] for p in parts]
+    truth, total = concat_frames([p[0] for p in parts], frames)
+    perceived, _ = concat_frames([p[1] for p in parts], frames)
+    return _nds(truth, perceived, total)
+
+
+def _nds(truth: Boxes, perceived: Boxes, frames: int) -> float | None:
+    from enead.perception.nds import vehicle_metrics
+
+    return float(vehicle_metrics(truth, perceived, frames).nds) if len(truth) else None
+
+
+def without_scored_boxes(episodes: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The episode records as written to metrics.json (the scored boxes left out)."""
+    return [{k: v for k, v in e.items() if k != SCORED} for e in episodes]
 
 
 def aggregate(episodes: list[dict[str, Any]], device) -> dict[str, Any]:

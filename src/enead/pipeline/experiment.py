@@ -33,7 +33,7 @@ from enead.config import ConfigError
 from enead.config.schemas import spec
 from enead.decision.agents import AGENTS
 from enead.decision.env import EnvSettings
-from enead.decision.metrics import aggregate
+from enead.decision.metrics import aggregate, without_scored_boxes
 from enead.pipeline.level_source import ClassifierLoopSettings, ClassifierSourceFactory
 from enead.utils.run import RunContext
 
@@ -184,7 +184,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "test": aggregate(episodes, device),
         "in_loop_classifier": in_loop_accuracy(episodes),
         "seconds": time.perf_counter() - started,
-        "episodes": episodes,
+        "episodes": without_scored_boxes(episodes),
     }
     overall = result["test"]["overall"]
     log.info(
