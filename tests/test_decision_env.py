@@ -301,3 +301,28 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
     finally:
         env.close()
     assert info["episode"]["perception_nds"] is None  # not scored unless asked
+
+
+def test_a_prediction_configuration_finds_the_trained_predictor_in_the_cache(tmp_path):
+    """A dictionary may answer with `prediction` filling (the most accurate configuration of
+    the hard levels is one): the env loads the predictor that +experiment=predictor saved
+    into <cache_dir>/predictor/ (it used to be given none, and such a drive failed)."""
+    from enead.perception.prediction import TrajectoryNet
+    from enead.perception.predictor_experiment import save_weights
+
+    configuration = {"model": "sparsebev", "skip": 2, "interpolation": "prediction"}
+    perception = {"assignment": "draw", "configurations": [configuration]}
+    settings = {"routes": ROUTES, "perception": perception}
+    env = DrivingEnv(settings, cache_dir=tmp_path)
+    with pytest.raises(RuntimeError, match="needs the trajectory predictor"):
+        env.reset(seed=0, options={"route": 0})  # none trained yet: the message says how
+    env.close()
+    save_weights(TrajectoryNet(hidden=16), 16, tmp_path / "predictor" / "current.pt")
+    env = DrivingEnv(settings, cache_dir=tmp_path)
+    try:
+        env.reset(seed=0, options={"route": 0})
+        for _ in range(5):
+            env.step(action())
+        assert env.predictor is not None and env._stream.flops > 0
+    finally:
+        env.close()

@@ -257,6 +257,7 @@ class DrivingEnv(gym.Env):
         self.settings, self.split = settings, split
         self.world, self.energy, self.zoo, self.device = world, energy, zoo, device
         self.predictor = predictor
+        self.cache_dir = Path(cache_dir)
         perception = settings.perception
         if perception.mode == "emulated" and perception.assignment == "predicted":
             if level_source is None:
@@ -423,6 +424,11 @@ class DrivingEnv(gym.Env):
         before switching existed)."""
         from enead.perception.stream import PerceptionStream
 
+        if configuration.interpolation == "prediction" and configuration.skip:
+            if self.predictor is None:  # loaded once, when a configuration first needs it
+                from enead.perception.prediction import trained_predictor
+
+                self.predictor = trained_predictor(self.cache_dir)
         route = self._episode.route
         switches = self._episode.metrics.switches
         rng = np.random.default_rng(

@@ -273,12 +273,9 @@ class ConfigurationEvaluator:
             raise ValueError(f"scenarios {empty} have no frames")
         self.gt = [ground_truth(c) for c in self.clips]
         self.cache = DetectionCache(cache_dir, seed)
-        self.predictor = None  # the trained trajectory predictor, when there is one
-        weights = Path(cache_dir) / "predictor" / "current.pt" if cache_dir else None
-        if weights is not None and weights.is_file():
-            from enead.perception.prediction import Predictor
+        from enead.perception.prediction import trained_predictor
 
-            self.predictor = Predictor.load(weights)
+        self.predictor = trained_predictor(cache_dir)  # None until one is trained
 
     def evaluate_many(
         self, configurations: list[Configuration], workers: int = 1

@@ -205,6 +205,13 @@ def associate(
     return predecessor
 
 
+def trained_predictor(cache_dir: str | Path | None) -> Predictor | None:
+    """The predictor `+experiment=predictor` trained into ``<cache_dir>/predictor/``, if any
+    (the configuration evaluator's and the driving environment's)."""
+    weights = Path(cache_dir) / "predictor" / "current.pt" if cache_dir else None
+    return Predictor.load(weights) if weights is not None and weights.is_file() else None
+
+
 class Predictor:
     """The trained network with the tracker, used by the configuration evaluator."""
 
