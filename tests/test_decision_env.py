@@ -34,6 +34,15 @@ def truth_env(tmp_path):
     env.close()
 
 
+def drive_route(env, route: int = 0) -> dict:
+    """Keep the lane to the route's end; the episode's record."""
+    env.reset(seed=0, options={"route": route})
+    while True:
+        _, _, terminated, truncated, info = env.step(action())
+        if terminated or truncated:
+            return info["episode"]
+
+
 def slot(observation: np.ndarray, name: str, feature: str) -> float:
     start = len(EGO_FEATURES) + SLOTS.index(name) * len(VEHICLE_FEATURES)
     return float(observation[start + VEHICLE_FEATURES.index(feature)])
@@ -274,15 +283,10 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
             cache_dir=tmp_path,
         )
         try:
-            env.reset(seed=0, options={"route": 0})
-            done = False
-            while not done:
-                _, _, terminated, truncated, info = env.step(action())
-                done = terminated or truncated
+            episode = drive_route(env)
         finally:
             env.close()
-        scored[name] = info["episode"]["perception_nds"]
-        episode = info["episode"]
+        scored[name] = episode["perception_nds"]
     assert 0.0 < scored["every_tenth"] < scored["every_frame"] - 0.1 <= 0.9, scored
     # aggregates pool the episodes' frames: one episode pooled is that episode's own NDS
     from enead.decision.metrics import SCORED, summarise, without_scored_boxes
@@ -293,14 +297,9 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
     json.dumps(written)  # what metrics.json holds
     env = DrivingEnv({"routes": ROUTES}, cache_dir=tmp_path)
     try:
-        env.reset(seed=0, options={"route": 0})
-        done = False
-        while not done:
-            _, _, terminated, truncated, info = env.step(action())
-            done = terminated or truncated
+        assert drive_route(env)["perception_nds"] is None  # not scored unless asked
     finally:
         env.close()
-    assert info["episode"]["perception_nds"] is None  # not scored unless asked
 
 
 def test_a_prediction_configuration_finds_the_trained_predictor_in_the_cache(tmp_path):
