@@ -1,0 +1,89 @@
+"""Where a decision step's time goes: wall-clock per component of the emulated, tracked env.
+
+    .venv/bin/python tests/benchmarks/env_breakdown.py [steps]
+
+Wraps the env's per-frame pieces with timers (no profiler, so no profiler overhead) and
+prints milliseconds per decision step (two 20 Hz frames), BEVFusion-e on every frame at
+medium density under a random policy, as the throughput benchmark drives it. Nested pieces
+are included in their parents (``_occlusion`` inside ``snapshot``).
+"""
+
+from __future__ import annotations
+
+import collections
+import functools
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+import enead.decision.env as env_module
+import enead.perception.emulator as emulator
+import enead.perception.tracking as tracking
+import enead.world.clip as clip
+import enead.world.sim as sim
+
+spent: dict[str, float] = collections.defaultdict(float)
+
+
+def timed(owner, name: str, label: str | None = None) -> None:
+    original = getattr(owner, name)
+
+    @functools.wraps(original)
+    def wrapper(*args, **kwargs):
+        start = time.perf_counter()
+        try:
+            return original(*args, **kwargs)
+        finally:
+            spent[label or name] += time.perf_counter() - start
+
+    setattr(owner, name, wrapper)
+
+
+def main(steps: int = 1000) -> None:
+    for owner, name, label in (
+        (env_module.DrivingEnv, "step", "env.step (all)"),
+        (env_module, "snapshot", "snapshot"),
+        (clip, "_occlusion", "  occlusion"),
+        (emulator.StreamingEmulator, "step", "streaming emulator"),
+        (tracking.ObjectTracker, "update", "tracker"),
+        (env_module, "surroundings", "slots (perceived and true)"),
+        (sim.HighwaySimulation, "step", "SUMO step"),
+        (sim.HighwaySimulation, "neighbours", "SUMO neighbours"),
+        (sim.HighwaySimulation, "ego_state", "SUMO ego state"),
+        (sim.HighwaySimulation, "apply_ego_control", "SUMO control"),
+    ):
+        timed(owner, name, label)
+    env = env_module.DrivingEnv(
+        {
+            "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
+            "perception": {
+                "mode": "emulated",
+                "assignment": "draw",
+                "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
+                "tracking": {"coast_s": 1.0},
+            },
+        },
+        cache_dir=tempfile.mkdtemp(),
+    )
+    env.reset(seed=0, options={"route": 0})
+    rng = np.random.default_rng(0)
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            action = {"lane": int(rng.integers(3)), "params": rng.uniform(-1, 1, (3, 2))}
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset(options={"route": 0})
+
+    run(100)  # warm up
+    spent.clear()
+    run(steps)
+    env.close()
+    for label, seconds in sorted(spent.items(), key=lambda item: -item[1]):
+        print(f"{label:28s} {1000 * seconds / steps:6.3f} ms per step")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1000)
