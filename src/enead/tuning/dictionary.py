@@ -157,9 +157,13 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     handle, tmp = tempfile.mkstemp(dir=out.parent, suffix=".yaml")
-    with os.fdopen(handle, "w") as stream:
-        yaml.safe_dump(dictionary, stream, sort_keys=False)
-    os.replace(tmp, out)
+    try:  # written whole or not at all
+        with os.fdopen(handle, "w") as stream:
+            yaml.safe_dump(dictionary, stream, sort_keys=False)
+        os.replace(tmp, out)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
     print(f"{out}: {len(dictionary['instances'])} instances, fallback {args.fallback}")
     return 0
 
