@@ -3,7 +3,12 @@
 # <sweep dir>/decision_agents.md and .csv (conf/hydra/callbacks/decision_table.yaml).
 #   python -m enead.sweep decision_agents [+smoke=ci] [more overrides]
 experiment: decision
+# Two jobs side by side (joblib, 2 workers), each stepping its environment in its own worker
+# process instead of a collector process, as in sweeps/decision_policies.yaml.
 overrides:
   - seed=0,1,2
   - agent=enead,pdqn,rpdqn,pddpg,rule
   - hydra/callbacks=decision_table
+  - hydra/launcher=local        # joblib, 2 workers (conf/hydra/launcher/local.yaml)
+  - decision.training.collector_process=false
+  - decision.eval_workers=1

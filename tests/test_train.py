@@ -9,7 +9,14 @@ from pathlib import Path
 import pytest
 
 from enead.train import train
-from enead.utils.run import RunContext, guarded, lookup_metric, stream_seed, write_json_atomic
+from enead.utils.run import (
+    RunContext,
+    guarded,
+    lookup_metric,
+    standard_start_method,
+    stream_seed,
+    write_json_atomic,
+)
 
 from .conftest import REPO, run_cli
 
@@ -134,3 +141,35 @@ def test_sweep_metric_lookup_names_what_is_missing():
         lookup_metric({"loads": {"a": {"dr": 1.0}}}, "loads.x.dr")
     with pytest.raises(TypeError, match="not a number"):
         lookup_metric({"name": "abc"}, "name")
+
+
+def _child_processes_in_a_job() -> tuple[str | None, int, int | None]:
+    """What a launcher job does: a spawn pool (clip workers) and a plain Process given
+    torch shared memory (torchrl's collector process)."""
+    import multiprocessing
+    import operator
+    from concurrent.futures import ProcessPoolExecutor
+
+    import torch
+
+    method_before = multiprocessing.get_start_method(allow_none=True)
+    standard_start_method()
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        pooled = pool.submit(operator.add, 1, 2).result()
+    child = multiprocessing.Process(target=operator.neg, args=(torch.zeros(3).share_memory_(),))
+    child.start()
+    child.join()
+    return method_before, pooled, child.exitcode
+
+
+def test_a_joblib_launcher_job_can_start_processes_of_its_own():
+    """In a loky worker (the joblib launcher's) the default start method is loky's: without
+    standard_start_method the pool's child dies at start-up and the Process cannot pickle
+    shared memory (both seen in runs)."""
+    from joblib import Parallel, delayed
+
+    results = Parallel(n_jobs=2, backend="loky")(
+        delayed(_child_processes_in_a_job)() for _ in range(2)
+    )
+    assert all(before == "loky" for before, _, _ in results)  # the case under test
+    assert [(pooled, exitcode) for _, pooled, exitcode in results] == [(3, 0), (3, 0)]

@@ -26,7 +26,13 @@ from omegaconf import DictConfig, OmegaConf, open_dict
 from enead import __version__
 from enead.config import SHARED_SCHEMAS, ConfigError, config_dir, validate_node
 from enead.config.schemas import register_schemas, shared_schema
-from enead.utils.run import RunContext, guarded, lookup_metric, write_json_atomic
+from enead.utils.run import (
+    RunContext,
+    guarded,
+    lookup_metric,
+    standard_start_method,
+    write_json_atomic,
+)
 
 log = logging.getLogger("enead.train")
 
@@ -113,6 +119,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     from pytorch_lightning import seed_everything  # imports torch: only once a run starts
 
     seed_everything(cfg.seed, workers=True, verbose=False)
+    standard_start_method()  # a job of the joblib launcher may start pools of its own
     context = RunContext(
         cfg=cfg, output_dir=output_dir, seed=cfg.seed, smoke=cfg.smoke, shared=shared
     )

@@ -58,6 +58,20 @@ class RunContext:
                 log.exception("closing %r failed", close)
 
 
+def standard_start_method() -> None:
+    """Give a job's own child processes a standard start method inside a joblib worker.
+
+    joblib's loky workers set multiprocessing's default start method to "loky": a plain
+    ``Process`` (torchrl's collector process) then pickles with cloudpickle, which cannot pass
+    torch's shared memory, and a spawn pool's children fail at start-up because they inherit
+    a start method they do not know. Outside loky workers nothing changes.
+    """
+    import multiprocessing
+
+    if multiprocessing.get_start_method(allow_none=True) == "loky":
+        multiprocessing.set_start_method("spawn", force=True)
+
+
 @contextlib.contextmanager
 def guarded(context: RunContext) -> Iterator[None]:
     """Log a crash with the run's config, re-raise it, and always close the run's loggers.
