@@ -289,9 +289,18 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
         scored[name] = episode["perception_nds"]
     assert 0.0 < scored["every_tenth"] < scored["every_frame"] - 0.1 <= 0.9, scored
     # aggregates pool the episodes' frames: one episode pooled is that episode's own NDS
-    from enead.decision.metrics import SCORED, summarise, without_scored_boxes
+    from enead.decision.metrics import (
+        SCORED,
+        pooled_nds_per_level,
+        summarise,
+        without_scored_boxes,
+    )
 
     assert summarise([episode], env.device)["perception_nds"] == episode["perception_nds"]
+    # per true level: each level's episodes pooled; episodes without a level are left out
+    assert pooled_nds_per_level([episode]) is None  # drawn configurations: no level
+    by_level = pooled_nds_per_level([{**episode, "level": 2}, {**episode, "level": 1}])
+    assert by_level == {"1": episode["perception_nds"], "2": episode["perception_nds"]}
     (written,) = without_scored_boxes([episode])
     assert SCORED in episode and SCORED not in written
     json.dumps(written)  # what metrics.json holds

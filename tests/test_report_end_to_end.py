@@ -82,3 +82,41 @@ def test_the_report_names_missing_stages_and_writes_whole_files(tmp_path):
     assert summary["targets"] == {}  # no EneAD: no claim measured
     assert json.loads((tmp_path / "summary.json").read_text())["frameworks"]["auto"]
     assert not list(tmp_path.glob(".*tmp*"))  # nothing half-written left behind
+
+
+def test_the_dictionarys_promise_per_level_beside_what_the_loop_delivered(tmp_path):
+    """summary.json's per-level keys and the report's table: the NDS the tuning stage measured
+    for each level's answer at EneAD's requirement, and the in-loop NDS per true level."""
+    fast = {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}
+    full = {"tune.model": "bevfusion_e", "tune.skip": 0, "tune.interpolation": "linear"}
+
+    def tuned(level: int, answer: dict) -> dict:
+        history = [
+            {"job": 0, "status": "ok", "params": fast, "values": {"flops": 1.0, "nds": 0.6}},
+            {"job": 1, "status": "ok", "params": full, "values": {"flops": 9.0, "nds": 0.8}},
+        ]
+        return {
+            "overrides": [f"tune.level={level}"],
+            "history": history,
+            "dictionary": {"0.74": answer},
+        }
+
+    results = {
+        "objectives": {"flops": "minimize", "nds": "maximize"},
+        "instances": [tuned(1, full), tuned(2, full)],
+    }
+    (tmp_path / "tuning").mkdir()
+    (tmp_path / "tuning" / "optimization_results.json").write_text(json.dumps(results))
+    enead, oracle = metrics("enead", 1.0, 15.0), metrics("oracle", 0.8, 15.0)
+    for job, delivered in ((enead, {"1": 0.79, "2": 0.61}), (oracle, {"1": 0.78, "2": 0.7})):
+        job["perception_nds_per_true_level"] = delivered
+        job["episodes"] = [{**job["episodes"][0], "level": lv} for lv in (1, 2, 2)]
+    write_run(tmp_path, {"enead": enead, "oracle": oracle})
+    summary = write_report(tmp_path)
+    assert summary["dictionary_at_requirement"]["2"] == {
+        "configuration": {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"},
+        "accuracy": 0.8,
+    }
+    assert summary["perception_nds_per_true_level"]["oracle"] == {"1": 0.78, "2": 0.7}
+    report = (tmp_path / "report.md").read_text()
+    assert "| 2 | 2 | bevfusion_e 0 linear | 0.800 | 0.610 | 0.700 |" in report

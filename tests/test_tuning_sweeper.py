@@ -210,7 +210,7 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
     """NDS 0.8 is out of reach (the toy's best is 0.76): most_accurate answers the best
     configuration evaluated; a finished sweep's dictionary re-derived from its results under
     either rule, nothing rerun, equals what the sweeper itself writes under that rule."""
-    from enead.tuning.dictionary import main, rederive
+    from enead.tuning.dictionary import main, rederive, tuned_answers
 
     toy = _toy_objectives()
     common = [
@@ -244,6 +244,11 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
     # the command line writes the re-derived file; a missing file is named
     out = tmp_path / "again" / "dictionary.yaml"
     results = tmp_path / "highest_cost" / "optimization_results.yaml"
+    # what the report reads: the answer at a requirement with the accuracy measured for it
+    (answer,) = tuned_answers(results, 0.6).values()
+    assert answer["configuration"] == {"model": cheapest[0], "skip": cheapest[1]}
+    assert answer["accuracy"] == pytest.approx(toy(*cheapest, 2)["nds"])
+    assert list(tuned_answers(results, 0.8)) == [2]
     assert main([str(results), "--fallback", "most_accurate", "--out", str(out)]) == 0
     assert yaml.safe_load(out.read_text())["instances"][0]["dictionary"] == answers["most_accurate"]
     with pytest.raises(SystemExit):

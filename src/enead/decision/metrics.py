@@ -193,6 +193,20 @@ def pooled_nds(episodes: list[dict[str, Any]]) -> float:
     return _nds(truth, perceived, total)
 
 
+def pooled_nds_per_level(episodes: list[dict[str, Any]]) -> dict[str, float] | None:
+    """{true level: pooled NDS of that level's scored episodes}: what perception delivered in
+    the loop, comparable with the accuracy the tuner measured for the level's configuration;
+    None without scored episodes that know their level."""
+    levels = sorted(
+        {e["level"] for e in episodes if e.get(SCORED) is not None and e.get("level") is not None}
+    )
+    if not levels:
+        return None
+    return {
+        str(level): pooled_nds([e for e in episodes if e["level"] == level]) for level in levels
+    }
+
+
 def _nds(truth: Boxes, perceived: Boxes, frames: int) -> float | None:
     from enead.perception.nds import vehicle_metrics
 

@@ -33,7 +33,7 @@ from enead.config import ConfigError
 from enead.config.schemas import spec
 from enead.decision.agents import AGENTS
 from enead.decision.env import EnvSettings
-from enead.decision.metrics import aggregate, without_scored_boxes
+from enead.decision.metrics import aggregate, pooled_nds_per_level, without_scored_boxes
 from enead.pipeline.level_source import ClassifierLoopSettings, ClassifierSourceFactory
 from enead.utils.run import RunContext
 
@@ -183,6 +183,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "device": device.name,
         "test": aggregate(episodes, device),
         "in_loop_classifier": in_loop_accuracy(episodes),
+        "perception_nds_per_true_level": pooled_nds_per_level(episodes),
         "seconds": time.perf_counter() - started,
         "episodes": without_scored_boxes(episodes),
     }

@@ -135,6 +135,11 @@ def summarise(root: Path) -> dict[str, Any]:
         }
     requirements = dict(sorted(requirements.items()))
     loop = (end_to_end.get("enead") or {}).get("in_loop_classifier")
+    per_level = {
+        name: end_to_end[name]["perception_nds_per_true_level"]
+        for name in frameworks
+        if end_to_end[name].get("perception_nds_per_true_level")
+    }
     return {
         "emulated": True,
         "run": root.name,
@@ -145,9 +150,23 @@ def summarise(root: Path) -> dict[str, Any]:
         "oracle_gap": gap,
         "requirements": requirements,
         "in_loop_classifier": loop,
+        "perception_nds_per_true_level": per_level,
+        "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "targets": _targets(frameworks, reduction, dr_increase, gap),
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
     }
+
+
+def _dictionary_at_requirement(root: Path, enead: dict[str, Any] | None) -> dict[str, Any]:
+    """{level: {configuration, accuracy}}: the tuning stage's answer at EneAD's requirement
+    and the NDS it measured for it on the level's scenarios ({} without both stages)."""
+    from enead.tuning.dictionary import tuned_answers
+
+    results = root / "tuning" / "optimization_results.json"
+    if enead is None or not results.is_file():
+        return {}
+    requirement = enead["perception"]["requirement"]
+    return {str(k): v for k, v in tuned_answers(results, requirement).items()}
 
 
 def _framework_rank(name: str) -> tuple[int, str]:
@@ -424,6 +443,7 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
     if summary["targets"]:
         lines += _claims(summary["targets"])
     _energy_breakdown(lines, jobs)
+    _per_level_section(lines, summary, jobs)
     enead = jobs.get("enead")
     if enead:
         overall = enead["test"]["overall"]
@@ -436,6 +456,52 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
             f"{loop.get('classifications', 0)} classifications equal to the route's true level.",
             "",
         ]
+
+
+def _per_level_section(lines, summary, jobs) -> None:
+    """The NDS the dictionary promised per level against what perception delivered there in
+    the loop: does the tuning clips' accuracy carry over to the driving routes?"""
+    per_level = summary["perception_nds_per_true_level"]
+    promised = summary["dictionary_at_requirement"]
+    if not per_level:
+        return
+    names = list(per_level)
+    levels = sorted({lv for values in per_level.values() for lv in values} | set(promised), key=int)
+    episodes = {
+        lv: sum(1 for e in jobs[names[0]]["episodes"] if str(e.get("level")) == lv) for lv in levels
+    }
+    rows = []
+    for lv in levels:
+        answer = promised.get(lv) or {}
+        knobs = answer.get("configuration")
+        rows.append(
+            [
+                lv,
+                str(episodes[lv]),
+                " ".join(str(v) for v in knobs.values()) if knobs else "-",
+                _cell(answer.get("accuracy"), ".3f"),
+            ]
+            + [_cell(per_level[name].get(lv), ".3f") for name in names]
+        )
+    requirement = (jobs.get("enead") or {}).get("perception", {}).get("requirement")
+    lines += ["### Perception in the loop, per true level", ""]
+    lines += _table(
+        [
+            "true level",
+            "episodes",
+            f"dictionary's answer at {_cell(requirement, '.2f')}",
+            "its NDS on the tuning scenarios",
+        ]
+        + [f"{name} NDS in the loop" for name in names],
+        rows,
+    )
+    lines += [
+        "In the loop: the vehicle NDS of every 20 Hz frame perception reported on the test "
+        "routes of that true level against SUMO's truth, the episodes' frames pooled "
+        "(emulated detectors). EneAD's level comes from its classifier, so its configuration "
+        "on a route is not always the level's; the Oracle's always is.",
+        "",
+    ]
 
 
 def _claims(t: dict[str, Any]) -> list[str]:

@@ -36,26 +36,81 @@ def configurations_by_level(path: str | Path, requirement: float) -> list[dict[s
         raise ValueError(f"{path}: not a tuning dictionary (instances: [...]): {error}") from None
     by_level: dict[int, dict[str, Any]] = {}
     for number, instance in enumerate(instances):
-        overrides = dict(o.split("=", 1) for o in instance.get("overrides", []))
-        level = [v for k, v in overrides.items() if k.rsplit(".", 1)[-1] == LEVEL_KEY]
-        if not level:
-            raise ValueError(
-                f"{path}: instance {number} has no level override "
-                f"(overrides {instance.get('overrides')}; expected for example tune.level=1)"
-            )
-        answers = {float(t): params for t, params in instance["dictionary"].items()}
-        match = [t for t in answers if abs(t - requirement) < 1e-9]
-        if not match:
-            raise ValueError(
-                f"{path}: level {level[0]} has no configuration for requirement {requirement}; "
-                f"it has {sorted(answers)}"
-            )
-        params = answers[match[0]]
-        by_level[int(level[0])] = {k.rsplit(".", 1)[-1]: v for k, v in params.items()}
+        level = _level(path, number, instance)
+        params = _answer(path, level, instance, requirement)
+        by_level[level] = {k.rsplit(".", 1)[-1]: v for k, v in params.items()}
     levels = sorted(by_level)
     if levels != list(range(1, len(levels) + 1)):
         raise ValueError(f"{path}: levels {levels}; expected 1..k without gaps")
     return [by_level[level] for level in levels]
+
+
+def _level(path: Path, number: int, instance: dict[str, Any]) -> int:
+    overrides = dict(o.split("=", 1) for o in instance.get("overrides", []))
+    level = [v for k, v in overrides.items() if k.rsplit(".", 1)[-1] == LEVEL_KEY]
+    if not level:
+        raise ValueError(
+            f"{path}: instance {number} has no level override "
+            f"(overrides {instance.get('overrides')}; expected for example tune.level=1)"
+        )
+    return int(level[0])
+
+
+def _answer(path: Path, level: int, instance: dict[str, Any], requirement: float) -> dict:
+    answers = {float(t): params for t, params in instance["dictionary"].items()}
+    match = [t for t in answers if abs(t - requirement) < 1e-9]
+    if not match:
+        raise ValueError(
+            f"{path}: level {level} has no configuration for requirement {requirement}; "
+            f"it has {sorted(answers)}"
+        )
+    return answers[match[0]]
+
+
+def tuned_answers(results: str | Path, requirement: float) -> dict[int, dict[str, Any]]:
+    """{level: {"configuration": knobs, "accuracy": value}}: each level's answer at
+    ``requirement`` in a finished sweep's optimization results (``.yaml`` or ``.json``), with
+    the accuracy (the last objective) the sweep measured for it on the level's scenarios."""
+    path = Path(results)
+    data = _results(path)
+    accuracy = list(data["objectives"])[-1]
+    answers = {}
+    for number, instance in enumerate(data["instances"]):
+        level = _level(path, number, instance)
+        params = _answer(path, level, instance, requirement)
+        measured = [
+            h["values"][accuracy]
+            for h in instance["history"]
+            if h.get("status") == "ok" and h["params"] == params
+        ]
+        answers[level] = {
+            "configuration": {k.rsplit(".", 1)[-1]: v for k, v in params.items()},
+            "accuracy": measured[0] if measured else None,
+        }
+    return dict(sorted(answers.items()))
+
+
+def _results(path: Path) -> dict[str, Any]:
+    """A finished sweep's optimization results, checked for what re-reading them needs."""
+    import json
+
+    import yaml
+
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no tuning results at {path} (<sweep dir>/optimization_results.yaml)"
+        )
+    data = (
+        json.loads(path.read_text()) if path.suffix == ".json" else yaml.safe_load(path.read_text())
+    )
+    if not isinstance(data, dict) or "instances" not in data:
+        raise ValueError(f"{path}: not a sweep's optimization results (instances: [...])")
+    if "objectives" not in data:
+        raise ValueError(
+            f"{path}: written before the results named their objectives; rerun the sweep "
+            "(its journal resumes: nothing is evaluated again)"
+        )
+    return data
 
 
 def check_exhaustive(path: str | Path) -> None:
@@ -87,27 +142,10 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
     """The dictionary of a finished sweep under another fallback rule, from the evaluations
     in its ``optimization_results.yaml`` (or ``.json``): no configuration is run again. The
     thresholds are those the sweep answered; ties go to the earlier job."""
-    import json
-
-    import yaml
-
     from enead.tuning.engine import dictionary_answers
 
     path = Path(results)
-    if not path.is_file():
-        raise FileNotFoundError(
-            f"no tuning results at {path} (<sweep dir>/optimization_results.yaml)"
-        )
-    data = (
-        json.loads(path.read_text()) if path.suffix == ".json" else yaml.safe_load(path.read_text())
-    )
-    if not isinstance(data, dict) or "instances" not in data:
-        raise ValueError(f"{path}: not a sweep's optimization results (instances: [...])")
-    if "objectives" not in data:
-        raise ValueError(
-            f"{path}: written before the results named their objectives; rerun the sweep "
-            "(its journal resumes: nothing is evaluated again)"
-        )
+    data = _results(path)
     instances = []
     for instance in data["instances"]:
         done = [h for h in instance["history"] if h["status"] == "ok"]
