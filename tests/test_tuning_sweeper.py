@@ -192,6 +192,32 @@ def test_batches_run_in_parallel_with_joblib(tmp_path):
     assert len({tuple(h["params"].values()) for h in history}) == 6
 
 
+def test_batches_and_resume_with_the_submitit_launcher(tmp_path):
+    """The launcher docs/end_to_end.md names for SLURM, run by submitit's local executor (the
+    same Hydra launcher code, a job per process): batches of 2, then the same command with
+    a larger budget resumes from the journal and launches only the new configurations."""
+    common = [
+        "hydra/launcher=submitit_local",
+        "hydra.sweeper.batch_size=2",
+        "hydra.sweeper.instances=[['level=1']]",
+    ]
+    folder, done = sweep(tmp_path, *common, "hydra.sweeper.max_evals=6")
+    assert done.returncode == 0, done.stderr[-3000:]
+    assert (done.stdout + done.stderr).count("Submitit 'local' sweep output dir") == 3
+    folder, again = sweep(tmp_path, *common, "hydra.sweeper.max_evals=8")
+    assert again.returncode == 0, again.stderr[-3000:]
+    log = again.stdout + again.stderr
+    assert (
+        log.count("Submitit 'local' sweep output dir") == 1 and "#6 :" in log and "#5 :" not in log
+    )
+    history = yaml.safe_load((folder / "optimization_results.yaml").read_text())["instances"][0][
+        "history"
+    ]
+    assert [h["job"] for h in history] == list(range(8))
+    assert len({tuple(h["params"].values()) for h in history}) == 8
+    assert all((folder / str(job) / ".hydra").is_dir() for job in range(8))
+
+
 def test_results_are_written_after_each_instance(tmp_path):
     # In the second instance the low anchor (small, skip 5) fails, which stops the sweep
     # (no normalisation without both anchors); the first instance's results are on disk.
