@@ -65,3 +65,22 @@ def test_test_routes_drive_the_same_in_worker_processes(tmp_path):
     assert [e["seed"] for e in first] == [e["seed"] for e in second] == [0, 1]
     keys = ("steps", "unsafe_steps", "speed_sum", "perception_flops", "collided")
     assert [{k: e[k] for k in keys} for e in first] == [{k: e[k] for k in keys} for e in second]
+
+
+def test_the_ground_truth_drive_is_the_run_on_ground_truth(tmp_path):
+    """test_ground_truth (the trained network driven once more with the true surroundings)
+    equals what a run with ground-truth perception measures as its test; a ground-truth run
+    has no second drive."""
+    emulated = run(tmp_path / "emulated", "agent=rule")
+    truth = run(tmp_path / "truth", "agent=rule", "decision.env.perception.mode=ground_truth")
+    assert emulated.returncode == 0 and truth.returncode == 0, emulated.stderr[-2000:]
+    first, second = (
+        json.loads((tmp_path / name / "metrics.json").read_text()) for name in ("emulated", "truth")
+    )
+    assert second["test_ground_truth"] is None
+    driven = first["test_ground_truth"]
+    assert driven.pop("collided_routes") == [
+        e["route"] for e in second["episodes"] if e["collided"]
+    ]
+    assert driven == second["test"]
+    assert first["test"]["overall"]["ene_p"] > 0 == second["test"]["overall"]["ene_p"]

@@ -20,6 +20,9 @@ decision_table:
     - {header: "AC (m/s^3)", key: test.overall.ac, format: ".2f"}
     - {header: "DEC (m/s^2)", key: test.overall.dec, format: ".2f"}
     - {header: "collisions / test routes", key: test.overall.collisions, format: ".1f"}
+    # the same networks on the same routes with ground-truth perception: what perception costs
+    - {header: "TTC-R on ground truth (%)", key: test_ground_truth.overall.ttc_r, format: ".2f"}
+    - {header: "collisions on ground truth", key: test_ground_truth.overall.collisions, format: ".1f"}
     - {header: "Ene-D (kWh/100 km)", key: test.overall.ene_d, format: ".2f"}
     - {header: "training frames", key: training.frames, format: ".0f"}
     - {header: "training (s)", key: training.seconds, format: ".0f"}

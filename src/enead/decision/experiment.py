@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +56,11 @@ class Settings:
     training: TrainingSettings = spec(TrainingSettings(), help="the training budget")
     eval_episodes: int = spec(0, help="test routes driven (0 = every test route)", min=0)
     eval_workers: int = spec(2, help="processes driving the test routes", min=1, max=64)
+    eval_ground_truth: bool = spec(
+        True,
+        help="drive the test routes once more on ground-truth perception (test_ground_truth): "
+        "what the perception errors cost the trained agent",
+    )
     threads: int = spec(1, help="torch CPU threads of the learner", min=1, max=64)
 
 
@@ -345,13 +350,34 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         episodes=settings.eval_episodes,
         workers=settings.eval_workers,
     )
+    device = context.shared["device"]
+    ground_truth = None
+    if settings.eval_ground_truth and settings.env.perception.mode != "ground_truth":
+        # the same routes, seeds and network with the true surroundings: the difference to
+        # `test` is what perception errors cost this agent (the paper's robustness claim)
+        truth_env = replace(
+            settings.env, perception=replace(settings.env.perception, mode="ground_truth")
+        )
+        truth = evaluate(
+            acting,
+            truth_env,
+            context,
+            episodes=settings.eval_episodes,
+            workers=settings.eval_workers,
+        )
+        ground_truth = {
+            **aggregate(truth, device),
+            "collided_routes": [e["route"] for e in truth if e["collided"]],
+        }
     result = {
         "emulated": True,
         "agent": settings.agent.name,
         "backend": settings.env.backend,
         "perception": settings.env.perception.mode,
         "training": trained,
-        "test": aggregate(episodes, context.shared["device"]),
+        "test": aggregate(episodes, device),
+        "test_ground_truth": ground_truth,
+        "collided_routes": [e["route"] for e in episodes if e["collided"]],
         "episodes": without_scored_boxes(episodes),
     }
     _plot(context.output_dir, result)

@@ -728,12 +728,14 @@ def _decision_section(lines, root, figures, tables) -> None:
         "AC (m/s^3)",
         "DEC (m/s^2)",
         "collisions",
+        "collisions on ground truth",
         "training frames",
         "training (s)",
     ]
     rows = []
     for name, metrics in jobs.items():
         o = metrics["test"]["overall"]
+        truth = (metrics.get("test_ground_truth") or {}).get("overall", {})
         rows.append(
             [
                 name,
@@ -742,6 +744,7 @@ def _decision_section(lines, root, figures, tables) -> None:
                 _cell(o["ac"], ".2f"),
                 _cell(o["dec"], ".2f"),
                 _cell(o["collisions"], "d"),
+                _cell(truth.get("collisions"), "d"),
                 _cell(metrics["training"]["frames"], "d"),
                 _cell(metrics["training"]["seconds"], ".0f"),
             ]
@@ -750,8 +753,9 @@ def _decision_section(lines, root, figures, tables) -> None:
     _csv(tables / "decision.csv", header, rows)
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
-        "18.31, 1.14, 0.52. All five agents over three seeds: `python -m enead.sweep "
-        "decision_agents` (docs/decision.md).",
+        "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "
+        "and seeds with the true surroundings (what perception errors cost it). All five "
+        "agents over three seeds: `python -m enead.sweep decision_agents` (docs/decision.md).",
         "",
     ]
     for name in jobs:
