@@ -34,6 +34,15 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert (tmp_path / "checkpoints" / "last.ckpt").is_file()
     assert (tmp_path / "decision.png").is_file()
     frames, updates = metrics["training"]["frames"], metrics["training"]["updates"]
+    policy = (tmp_path / "policy.pt").read_bytes()
+
+    # a finished run rerun: its final checkpoint, so no training again, the same network
+    same = run(tmp_path)
+    assert same.returncode == 0, same.stderr[-3000:]
+    assert "training finished at frame 600 already" in same.stderr + same.stdout
+    rerun = json.loads((tmp_path / "metrics.json").read_text())
+    assert rerun["training"] == metrics["training"] and rerun["test"] == metrics["test"]
+    assert (tmp_path / "policy.pt").read_bytes() == policy
 
     # +smoke=ci's sizes are merged last, so the larger budget goes into them
     again = run(tmp_path, "ci_sizes.decision.training.total_frames=1200")
@@ -43,6 +52,7 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert resumed["frames"] >= 1200 > frames
     assert resumed["updates"] > updates  # it went on from the stored updates and buffer
     assert resumed["buffer"] > frames
+    assert resumed["seconds"] > metrics["training"]["seconds"]  # both runs' training time
 
 
 def test_an_unknown_agent_lists_the_choices(tmp_path):

@@ -330,14 +330,21 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     trained: dict[str, Any] = {"frames": 0, "updates": 0, "seconds": 0.0}
     if settings.agent.learns and settings.training.total_frames > 0:
         trainer, last = _trainer(context, settings)
-        started = time.perf_counter()
         if last.is_file():
             module.resume_from(last)
-        trainer.fit(module)
+        if module.frames < settings.training.total_frames:
+            started = time.perf_counter()
+            trainer.fit(module)
+            module.training_seconds += time.perf_counter() - started
+            # the finished state as well: rerunning a finished run then evaluates its network
+            # instead of retraining it from the last periodic checkpoint
+            trainer.save_checkpoint(last)
+        else:
+            log.info("training finished at frame %d already: evaluating its network", module.frames)
         trained = {
             "frames": module.frames,
             "updates": module.updates,
-            "seconds": time.perf_counter() - started,
+            "seconds": module.training_seconds,
             "buffer": len(module.buffer),
             "collector_restarts": module.collector_restarts,
         }

@@ -224,6 +224,7 @@ class DecisionModule(pl.LightningModule):
         )
         self.updates = 0
         self.collector_restarts = 0
+        self.training_seconds = 0.0  # over every run that trained this module (resumes add)
         self.weight_sync_frames, self._synced_at = weight_sync_frames, 0
         self._pending: TensorDictBase | None = None
         self._episode_return = 0.0
@@ -387,6 +388,7 @@ class DecisionModule(pl.LightningModule):
         checkpoint["replay_buffer"] = self.buffer.state_dict()
         checkpoint["updates"] = self.updates
         checkpoint["collector_restarts"] = self.collector_restarts
+        checkpoint["training_seconds"] = self.training_seconds
         checkpoint["settings"] = asdict(self.settings)
 
     def on_load_checkpoint(self, checkpoint: dict[str, Any]) -> None:
@@ -394,6 +396,7 @@ class DecisionModule(pl.LightningModule):
             self.buffer.load_state_dict(checkpoint["replay_buffer"])
         self.updates = int(checkpoint.get("updates", 0))
         self.collector_restarts = int(checkpoint.get("collector_restarts", 0))
+        self.training_seconds = float(checkpoint.get("training_seconds", 0.0))
 
     def resume_from(self, path) -> None:
         """Networks, targets, frame count, updates, replay buffer and optimiser states of a
