@@ -53,6 +53,7 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert resumed["updates"] > updates  # it went on from the stored updates and buffer
     assert resumed["buffer"] > frames
     assert resumed["seconds"] > metrics["training"]["seconds"]  # both runs' training time
+    assert [p.name for p in (tmp_path / "checkpoints").glob("last*.ckpt")] == ["last.ckpt"]
 
 
 def test_an_unknown_agent_lists_the_choices(tmp_path):

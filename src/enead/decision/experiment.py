@@ -131,6 +131,9 @@ def _trainer(context: RunContext, settings: Settings):
                 every_n_train_steps=settings.training.checkpoint_every,
                 save_last=True,
                 save_top_k=1,
+                # a resumed run keeps writing last.ckpt (Lightning would start last-v1.ckpt
+                # beside the one it resumed from, and a second resume would go back to that)
+                enable_version_counter=False,
             )
         ],
         accelerator="cpu",
