@@ -297,10 +297,13 @@ def test_scored_perception_nds_ranks_configurations_and_is_off_by_default(tmp_pa
     )
 
     assert summarise([episode], env.device)["perception_nds"] == episode["perception_nds"]
-    # per true level: each level's episodes pooled; episodes without a level are left out
-    assert pooled_nds_per_level([episode]) is None  # drawn configurations: no level
+    # per true level: each level's episodes pooled (a scored drive knows its route's true
+    # level under `draw` too); episodes without a level are left out
+    assert episode["level"] in (1, 2, 3, 4)
+    assert pooled_nds_per_level([episode]) == {str(episode["level"]): episode["perception_nds"]}
     by_level = pooled_nds_per_level([{**episode, "level": 2}, {**episode, "level": 1}])
     assert by_level == {"1": episode["perception_nds"], "2": episode["perception_nds"]}
+    assert pooled_nds_per_level([{**episode, "level": None}]) is None
     (written,) = without_scored_boxes([episode])
     assert SCORED in episode and SCORED not in written
     json.dumps(written)  # what metrics.json holds

@@ -272,10 +272,15 @@ class DrivingEnv(gym.Env):
             Configuration.from_knobs(dict(c), zoo) for c in perception.configurations
         ]
         all_routes = draw_scenarios(world, settings.routes, settings.route_seed)
-        self.route_level: dict[int, int] = {}  # route index -> level (assignment `level`)
+        # route index -> true level: picks the configuration under assignment `level` (and
+        # is what `predicted` is scored against); with score_nds also known under `draw`, so
+        # every framework's in-loop NDS splits by true level
+        self.route_level: dict[int, int] = {}
         self.level_configurations: list[Configuration] = []  # levels 1..k
         self.cut_points: list[float] | None = None  # level_cuts `dataset`: NDS boundaries
-        if perception.mode == "emulated" and perception.assignment in ("level", "predicted"):
+        if perception.mode == "emulated" and (
+            perception.assignment in ("level", "predicted") or perception.score_nds
+        ):
             from enead.perception.difficulty import route_levels
 
             by_level = perception.by_level
@@ -387,7 +392,7 @@ class DrivingEnv(gym.Env):
             source.reset(route)
             predicted = self._classify()
             configuration = self.level_configurations[predicted - 1]
-        elif level is not None:
+        elif self.settings.perception.assignment == "level" and level is not None:
             configuration = self.level_configurations[level - 1]
         elif self.settings.perception.mode == "emulated":
             pick = (
