@@ -147,6 +147,12 @@ def test_collision_terminates_and_the_episode_reports_it(tmp_path):
         assert terminated and not truncated
         assert info["rewards"]["collision"] == -1.0 and reward < -5.0
         assert info["episode"]["collided"] and info["episode"]["collisions"] == 1
+        # SUMO's own record: full throttle in its lane, the ego drove into its leader's back
+        collision = info["episode"]["collision"]
+        assert collision["ego"] == "collider" and collision["type"] == "collision", collision
+        assert collision["lane_decision"] == "keep" and not collision["ego_changing_lane"]
+        assert collision["ego_speed_mps"] > collision["other_speed_mps"]
+        assert collision["other_class"] in env.world.classes
     finally:
         env.close()
 
@@ -163,6 +169,7 @@ def test_truncation_at_the_route_end_and_metrics(truth_env):
     assert steps == round(ROUTES["duration_s"] / truth_env.period_s)
     episode = info["episode"]
     assert episode["steps"] == steps and episode["collisions"] == 0
+    assert episode["collision"] is None
     # SUMO's battery device and the distance driven give Ene-D
     assert episode["ene_d"] == pytest.approx(
         episode["energy_wh"] / 1000.0 / episode["distance_km"] * 100.0

@@ -607,7 +607,15 @@ class DrivingEnv(gym.Env):
             self.backend.control(accel, target_m)
             self.backend.step()
             frame = self._frame()
-            collided = collided or self.backend.collided()
+            if not collided and self.backend.collided():
+                collided = True
+                # who hit whom, and whether the ego was changing lanes: the trace a
+                # collision's analysis starts from
+                collision = self.backend.collision() or {}
+                collision["ego_changing_lane"] = episode.target_lane != episode.lane
+                collision["lane_decision"] = ("left", "keep", "right")[choice]
+                collision["time_s"] = round(float(self.backend.time_s), 3)
+                episode.metrics.collision = collision
         perceived = self._perceive(frame)
         ego = self.backend.ego()
         lateral = self._lateral(ego)

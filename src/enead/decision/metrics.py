@@ -59,6 +59,7 @@ class EpisodeMetrics:
         self.speed_sum = self.abs_jerk_sum = self.distance_m = 0.0
         self.dec_sum, self.dec_steps = 0.0, 0
         self.collided = False
+        self.collision: dict[str, Any] | None = None  # the backend's record of it
         self.lane_changes = 0
         self.last_lane: int | None = None
         self.switches = 0  # configuration changes after the first choice
@@ -126,6 +127,7 @@ class EpisodeMetrics:
             "configuration": asdict(self.configuration) if self.configuration else None,
             "level": self.level,
             "lane_changes": self.lane_changes,
+            "collision": self.collision,
             "level_timeline": self.level_timeline,
             "predictions": {str(k): v for k, v in sorted(self.predictions.items())},
             "device": device.name,

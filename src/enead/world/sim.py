@@ -14,7 +14,7 @@ import math
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -508,6 +508,25 @@ class HighwaySimulation:
 
     def ego_collided(self) -> bool:
         return EGO_ID in self.libsumo.simulation.getCollidingVehiclesIDList()
+
+    def ego_collision(self) -> dict[str, Any] | None:
+        """SUMO's record of the ego's collision in the last step: whether the ego was the
+        collider (it hit the other) or the victim, SUMO's type ("collision": one drove into
+        the other's back; "frontal", "side", "swap"), the other vehicle's class and both
+        speeds; None without one."""
+        for c in self.libsumo.simulation.getCollisions():
+            if EGO_ID not in (c.collider, c.victim):
+                continue
+            ego_hit = c.collider == EGO_ID
+            other_type = c.victimType if ego_hit else c.colliderType
+            return {
+                "ego": "collider" if ego_hit else "victim",
+                "type": c.type,
+                "other_class": other_type.rsplit("_", 1)[0],  # types are <class>_<k>
+                "ego_speed_mps": float(c.colliderSpeed if ego_hit else c.victimSpeed),
+                "other_speed_mps": float(c.victimSpeed if ego_hit else c.colliderSpeed),
+            }
+        return None
 
     def ego_state(self) -> EgoState:
         tc = self._tc

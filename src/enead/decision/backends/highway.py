@@ -348,6 +348,10 @@ class HighwayBackend:
     def collided(self) -> bool:
         return bool(self.ego_vehicle.crashed)
 
+    def collision(self) -> dict | None:
+        """highway-env records no collider, victim or type: only that the ego crashed."""
+        return {"ego": None, "type": "crashed"} if self.ego_vehicle.crashed else None
+
     def energy_wh(self) -> float:
         """Net energy of the ego's trace since the route started (the foundation's model)."""
         if not self._speeds:

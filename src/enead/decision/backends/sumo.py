@@ -52,6 +52,9 @@ class SumoBackend:
     def collided(self) -> bool:
         return self.sim.ego_collided()
 
+    def collision(self) -> dict | None:
+        return self.sim.ego_collision()
+
     def energy_wh(self) -> float:
         """Net energy since the route started (SUMO's battery: consumed - regenerated)."""
         consumed, regenerated = self.sim.battery_energy_wh()
