@@ -130,12 +130,24 @@ def test_a_lane_change_moves_one_lane_and_edges_are_masked(truth_env):
     assert info["masked_action"] is True
 
 
-def test_collision_terminates_and_the_episode_reports_it(tmp_path):
+@pytest.mark.parametrize("min_gap_factor", [None, 0.0])
+def test_collision_terminates_and_the_episode_reports_it(tmp_path, min_gap_factor):
+    """Full throttle into dense traffic. SUMO registers a collision once the follower's gap
+    falls below its minGap (2.5 m for the ego) by default, at contact with factor 0."""
+    import dataclasses
+
+    from enead.config import compose_groups
+
+    _, shared = compose_groups("world", "energy", "perception", "device")
     env = DrivingEnv(
         {
             "routes": {**ROUTES, "bands": ["high"], "duration_s": 30.0},
             "perception": {"mode": "ground_truth"},
         },
+        world=dataclasses.replace(shared["world"], collision_min_gap_factor=min_gap_factor),
+        energy=shared["energy"],
+        zoo=shared["perception"],
+        device=shared["device"],
         cache_dir=tmp_path,
     )
     try:
@@ -153,6 +165,10 @@ def test_collision_terminates_and_the_episode_reports_it(tmp_path):
         assert collision["lane_decision"] == "keep" and not collision["ego_changing_lane"]
         assert collision["ego_speed_mps"] > collision["other_speed_mps"]
         assert collision["other_class"] in env.world.classes
+        if min_gap_factor is None:
+            assert 0.0 <= collision["bumper_gap_m"] < 2.5  # inside minGap, before contact
+        else:
+            assert collision["bumper_gap_m"] <= 0.0  # bumpers met
     finally:
         env.close()
 

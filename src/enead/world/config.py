@@ -224,6 +224,14 @@ class WorldConfig:
     lateral_resolution_m: float = spec(
         0.4, help="sublane resolution when a policy drives", unit="m", exclusive_min=0.0, max=2.0
     )
+    collision_min_gap_factor: float | None = spec(
+        None,
+        help="SUMO's --collision.mingap-factor: a collision is registered once a follower's "
+        "gap falls below this fraction of its minGap; null = SUMO's default (the whole minGap, "
+        "2.5 m for the ego), 0 = only physical contact",
+        min=0.0,
+        max=1.0,
+    )
     road: RoadConfig = spec(RoadConfig(), help="the highway")
     classes: dict[str, VehicleClass] = spec({}, help="vehicle classes (car, truck, bus)")
     drivers: DriverConfig = spec(DriverConfig(), help="driver heterogeneity")

@@ -136,6 +136,8 @@ class HighwaySimulation:
             "--time-to-teleport",
             "-1",  # no teleports: a jam stays a jam
         ]
+        if self.world.collision_min_gap_factor is not None:
+            arguments += ["--collision.mingap-factor", f"{self.world.collision_min_gap_factor:g}"]
         if self.ego_control == "policy":
             arguments += ["--lateral-resolution", f"{self.world.lateral_resolution_m:g}"]
         elif self.world.lane_change_duration_s > 0.0:
@@ -514,17 +516,28 @@ class HighwaySimulation:
         collider (it hit the other) or the victim, SUMO's type ("collision": one drove into
         the other's back; "frontal", "side", "swap"), the other vehicle's class and both
         speeds; None without one."""
+        vehicle = self.libsumo.vehicle
         for c in self.libsumo.simulation.getCollisions():
             if EGO_ID not in (c.collider, c.victim):
                 continue
             ego_hit = c.collider == EGO_ID
             other_type = c.victimType if ego_hit else c.colliderType
+            gap = None
+            if c.type == "collision":  # one behind the other: their bumper-to-bumper gap
+                # (SUMO registers a collision below the follower's minGap, not only at contact)
+                follower, leader = (c.collider, c.victim)
+                gap = (
+                    vehicle.getLanePosition(leader)
+                    - vehicle.getLength(leader)
+                    - vehicle.getLanePosition(follower)
+                )
             return {
                 "ego": "collider" if ego_hit else "victim",
                 "type": c.type,
                 "other_class": other_type.rsplit("_", 1)[0],  # types are <class>_<k>
                 "ego_speed_mps": float(c.colliderSpeed if ego_hit else c.victimSpeed),
                 "other_speed_mps": float(c.victimSpeed if ego_hit else c.colliderSpeed),
+                "bumper_gap_m": None if gap is None else round(float(gap), 3),
             }
         return None
 
