@@ -360,3 +360,30 @@ def test_a_prediction_configuration_finds_the_trained_predictor_in_the_cache(tmp
         assert env.predictor is not None and env._stream.flops > 0
     finally:
         env.close()
+
+
+def test_steady_ene_d_takes_the_change_of_kinetic_energy_out(truth_env):
+    """Braking hard from cruise for a whole route: SUMO's battery device gets the kinetic
+    energy back through recuperation, so the net energy is negative; with the change of
+    kinetic energy taken out, what remains is what the drive lost (positive, and less than
+    the kinetic energy: recuperation returned most of it)."""
+    from enead.energy.driving import kwh_per_100km
+
+    truth_env.reset(seed=0, options={"route": 1})
+    start = truth_env.backend.ego().speed_mps
+    while True:
+        _, _, terminated, truncated, info = truth_env.step(action(accel=-1.0))
+        if terminated or truncated:
+            break
+    end = truth_env.backend.ego().speed_mps
+    episode = info["episode"]
+    energy = truth_env.energy
+    moving_mass_kg = energy.mass_kg + energy.rotating_mass_kg
+    assert start > 10.0 and end < start
+    kinetic_wh = episode["kinetic_wh"]
+    assert kinetic_wh == pytest.approx(0.5 * moving_mass_kg * (end**2 - start**2) / 3600.0)
+    assert episode["energy_wh"] < 0.0 < episode["energy_wh"] - kinetic_wh < -kinetic_wh
+    assert episode["ene_d"] < 0.0 < episode["ene_d_steady"]
+    assert episode["ene_d_steady"] == pytest.approx(
+        kwh_per_100km(episode["energy_wh"] - kinetic_wh, episode["distance_km"])
+    )

@@ -203,6 +203,7 @@ class _Episode:
     lateral_m: float = 0.0
     lane: int = 0
     steps: int = 0
+    start_speed_mps: float = 0.0  # the route's kinetic energy at the start (Ene-D's steady form)
     impact_until_s: float = -math.inf
     track_speed: dict[int, float] = field(default_factory=dict)
     metrics: EpisodeMetrics | None = None
@@ -402,7 +403,9 @@ class DrivingEnv(gym.Env):
             )
             configuration = self.configurations[pick]
         ego = self.backend.ego()
-        self._episode = _Episode(route, configuration, target_lane=ego.lane, lane=ego.lane)
+        self._episode = _Episode(
+            route, configuration, target_lane=ego.lane, lane=ego.lane, start_speed_mps=ego.speed_mps
+        )
         self._episode.accel_mps2 = ego.accel_mps2
         self._episode.lateral_m = self._lateral(ego)
         self._episode.metrics = EpisodeMetrics(route, configuration, level)
@@ -695,12 +698,17 @@ class DrivingEnv(gym.Env):
             "ttc_s": ttc,
         }
         if terminated or truncated:
+            # on a 40-s route the kinetic energy the ego starts with is a large share of its
+            # net energy: a drive that slows down gets it back through recuperation
+            moving_mass_kg = self.energy.mass_kg + self.energy.rotating_mass_kg
+            kinetic_j = 0.5 * moving_mass_kg * (ego.speed_mps**2 - episode.start_speed_mps**2)
             self.last_episode = episode.metrics.finish(
                 self.backend.energy_wh(),
                 self.perception_flops,
                 self.device,
                 classifier_flops=self.level_source.flops if self.level_source else 0.0,
                 scored=episode.scored() if settings.perception.score_nds else None,
+                kinetic_wh=kinetic_j / 3600.0,
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info

@@ -41,6 +41,7 @@ METRICS = (
     "dec",
     "collisions",
     "ene_d",
+    "ene_d_steady",
     "ene_p",
     "ene_q",
     "dr",
@@ -109,12 +110,14 @@ class EpisodeMetrics:
         device,
         classifier_flops: float = 0.0,
         scored: tuple[Boxes, Boxes, int] | None = None,
+        kinetic_wh: float | None = None,
     ) -> dict[str, Any]:
         """The episode's record; ``perception_flops`` includes ``classifier_flops``;
         ``scored``: (truth, perceived, frames) of every frame (perception.score_nds), kept
         under SCORED for the pooled aggregate and scored here on its own."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
         raw["classifier_flops"] = classifier_flops
+        raw["kinetic_wh"] = kinetic_wh  # the change of the ego's kinetic energy, end - start
         raw["switches"] = self.switches
         route = self.route
         return {
@@ -162,6 +165,14 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
     classifier_flops = sum(e.get("classifier_flops", 0.0) for e in episodes)
     dec_steps = sum(e["dec_steps"] for e in episodes)
     ene_d = kwh_per_100km(energy, distance) if energy is not None and distance else math.nan
+    # Ene-D with the change of kinetic energy taken out: what the drive would have drawn had
+    # it ended as fast as it started (the drivetrain's efficiency on that share ignored)
+    kinetic = [e.get("kinetic_wh") for e in episodes]
+    ene_d_steady = (
+        kwh_per_100km(energy - sum(kinetic), distance)
+        if energy is not None and distance and None not in kinetic
+        else math.nan
+    )
     ene_p = ene_p_kwh_per_100km(flops, distance, device) if distance else math.nan
     return {
         "episodes": len(episodes),
@@ -171,6 +182,7 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
         "dec": sum(e["dec_sum"] for e in episodes) / dec_steps if dec_steps else 0.0,
         "collisions": sum(int(e["collided"]) for e in episodes),
         "ene_d": ene_d,
+        "ene_d_steady": ene_d_steady,
         "ene_p": ene_p,
         "ene_q": ene_p_kwh_per_100km(classifier_flops, distance, device) if distance else math.nan,
         "dr": driving_range_km_per_kwh(ene_p, ene_d),

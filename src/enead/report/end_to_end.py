@@ -32,6 +32,7 @@ BANDS = ("low", "medium", "high", "overall")
 METRIC_KEYS = (
     "ene_p",
     "ene_d",
+    "ene_d_steady",
     "dr",
     "ttc_r",
     "vel",
@@ -47,6 +48,7 @@ METRIC_KEYS = (
 COLUMNS = (  # (key, header, format)
     ("ene_p", "Ene-P (kWh/100 km)", ".4f"),
     ("ene_d", "Ene-D (kWh/100 km)", ".2f"),
+    ("ene_d_steady", "Ene-D, kinetic-energy change out", ".2f"),
     ("dr", "DR (km/kWh)", ".3f"),
     ("ttc_r", "TTC-R (%)", ".2f"),
     ("vel", "VEL (m/s)", ".2f"),
