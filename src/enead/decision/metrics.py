@@ -34,22 +34,6 @@ from enead.world.config import DENSITY_BANDS
 # an episode record's key for its scored boxes (perception.score_nds): in memory only
 SCORED = "scored_boxes"
 
-METRICS = (
-    "ttc_r",
-    "vel",
-    "ac",
-    "dec",
-    "collisions",
-    "ene_d",
-    "ene_d_steady",
-    "ene_p",
-    "ene_q",
-    "dr",
-    "switches_per_km",
-    "distance_km",
-    "perception_nds",
-)
-
 
 class EpisodeMetrics:
     """Accumulates one episode's steps."""

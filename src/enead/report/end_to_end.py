@@ -500,8 +500,9 @@ def _per_level_section(lines, summary, jobs) -> None:
     lines += [
         "In the loop: the vehicle NDS of every 20 Hz frame perception reported on the test "
         "routes of that true level against SUMO's truth, the episodes' frames pooled "
-        "(emulated detectors). EneAD's level comes from its classifier, so its configuration "
-        "on a route is not always the level's; the Oracle's always is.",
+        "(emulated detectors). The Oracle runs each level's answer on its routes; EneAD's "
+        "level comes from its classifier, so its configuration on a route is not always the "
+        "level's; the other frameworks run one configuration on every level.",
         "",
     ]
 
