@@ -120,3 +120,122 @@ def test_the_dictionarys_promise_per_level_beside_what_the_loop_delivered(tmp_pa
     assert summary["perception_nds_per_true_level"]["oracle"] == {"1": 0.78, "2": 0.7}
     report = (tmp_path / "report.md").read_text()
     assert "| 2 | 2 | bevfusion_e 0 linear | 0.800 | 0.610 | 0.700 |" in report
+
+
+def test_the_report_explains_each_unmet_claim_with_the_runs_own_records(tmp_path):
+    """diagnostics (summary.json) and the "Why" bullets, on a run where level 2 meets the
+    requirement with no configuration, EneAD's policy is rougher than RP-DQN's and SUMO
+    recorded two collisions; every figure checkable by hand."""
+    fast = {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}
+    full = {"tune.model": "bevfusion_e", "tune.skip": 0, "tune.interpolation": "linear"}
+
+    def tuned(level: int, fast_nds: float, full_nds: float, answer: dict) -> dict:
+        history = [
+            {"job": 0, "status": "ok", "params": fast, "values": {"flops": 1.0, "nds": fast_nds}},
+            {"job": 1, "status": "ok", "params": full, "values": {"flops": 9.0, "nds": full_nds}},
+        ]
+        return {
+            "overrides": [f"tune.level={level}"],
+            "history": history,
+            "dictionary": {"0.74": answer},
+        }
+
+    results = {
+        "objectives": {"flops": "minimize", "nds": "maximize"},
+        "instances": [tuned(1, 0.76, 0.8, fast), tuned(2, 0.6, 0.7, full)],  # 2 falls back
+    }
+    (tmp_path / "tuning").mkdir()
+    (tmp_path / "tuning" / "optimization_results.json").write_text(json.dumps(results))
+    knobs_fast = {"model": "sparsebev", "skip": 9, "interpolation": "linear"}
+    knobs_full = {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}
+    auto = metrics("auto", ene_p=1.5, ene_d=17.0)  # Ene-P reduction 1.5x: below the paper's
+    auto["episodes"][0]["perception_flops"] = 3e12
+    enead = metrics("enead", ene_p=1.0, ene_d=15.0)  # DR +15.6 %: above the paper's
+    enead["policy"] = "enead"
+    for band_values in (enead["test"]["overall"], enead["test"]["bands"]["low"]):
+        band_values.update(ac=0.6, collisions=2)
+    rear_end = {"type": "collision", "bumper_gap_m": 2.4, "ego_changing_lane": False}
+    side = {"type": "side", "bumper_gap_m": None, "ego_changing_lane": True}
+    enead["episodes"] = [
+        {  # 10 s: level 1 for 2.5 s, then level 2
+            "steps": 100,
+            "band": "low",
+            "perception_flops": 1e12,
+            "level_timeline": [[3.0, 1, knobs_fast], [5.5, 2, knobs_full]],
+            "collision": rear_end,
+        },
+        {  # 10 s at level 2
+            "steps": 100,
+            "band": "medium",
+            "perception_flops": 1e12,
+            "level_timeline": [[0.0, 2, knobs_full]],
+            "collision": side,
+        },
+    ]
+    write_run(tmp_path, {"auto": auto, "enead": enead})
+    for agent, ac, collisions, truth in (("enead", 0.7, 3, 1), ("rpdqn", 0.4, 4, 2)):
+        folder = tmp_path / "decision" / agent
+        folder.mkdir(parents=True)
+        test = {"ttc_r": 1.0, "vel": 20.0, "ac": ac, "dec": 0.1, "collisions": collisions}
+        data = {
+            "test": {"overall": test},
+            "test_ground_truth": {"overall": {"collisions": truth}},
+            "training": {"frames": 1000, "seconds": 10.0},
+        }
+        (folder / "metrics.json").write_text(json.dumps(data))
+
+    summary = write_report(tmp_path)
+    d = summary["diagnostics"]
+    assert d["ene_p"]["levels_meeting_requirement"] == ["1"]
+    assert d["ene_p"]["levels_below_requirement"] == ["2"]
+    assert d["ene_p"]["time_share_at_levels_below_requirement"] == {
+        "low": pytest.approx(0.75),
+        "medium": pytest.approx(1.0),
+        "overall": pytest.approx(17.5 / 20),
+    }
+    # 402 frames (two per step and the reset frame of each episode) for 2e12 FLOPs
+    assert d["ene_p"]["gflops_per_frame"]["enead"] == pytest.approx(2e12 / 402 / 1e9)
+    assert d["ene_p"]["gflops_per_frame"]["auto"] == pytest.approx(3e12 / 201 / 1e9)
+    assert d["policies"]["enead"] == {
+        "agent": "enead",
+        "ttc_r": 1.0,
+        "vel": 20.0,
+        "ac": 0.7,
+        "dec": 0.1,
+        "collisions": 3,
+        "collisions_ground_truth": 1,
+    }
+    assert d["policies"]["auto"]["agent"] == "rpdqn"
+    assert d["collisions"]["enead"] == {
+        "recorded": 2,
+        "by_type": {"collision": 1, "side": 1},
+        "rear_end_before_contact": 1,
+        "during_lane_change": 1,
+    }
+    assert d["collisions"]["auto"]["recorded"] == 0
+    report = (tmp_path / "report.md").read_text()
+    why = report.split("### Why, measured in this run", 1)[1]
+    assert "meets it on level(s) 2" in why
+    assert "level 2: bevfusion_e 0 linear, NDS 0.700" in why
+    assert "88 % of its driving time (per band: low 75 %, medium 100 %)" in why
+    assert "**DR.**" in why
+    assert "AC 0.70 against 0.40, the same ordering as in the loop" in why
+    assert (
+        "enead 2 (1 rear-end, 1 side; 1 of them registered before contact, 1 during the "
+        "ego's lane change); auto 0"
+    ) in why
+    assert "3 times with perception, 1 on ground truth" in why
+    assert "DEC" not in why.split("**Collisions**")[0]  # DEC is met: no bullet names it
+
+
+def test_no_why_section_when_every_claim_holds(tmp_path):
+    write_run(
+        tmp_path,
+        {
+            "auto": metrics("auto", ene_p=3.0, ene_d=15.0),
+            "enead": metrics("enead", ene_p=1.0, ene_d=16.0),  # 3x; DR +5.9 %: in range
+        },
+    )
+    summary = write_report(tmp_path)
+    assert summary["targets"]["ene_p_reduction_vs_auto"]["met"] is True
+    assert "### Why" not in (tmp_path / "report.md").read_text()

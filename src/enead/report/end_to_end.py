@@ -7,7 +7,8 @@ stage folders of a reproduction run and writes into the run folder:
   ``medium``, ``high``, ``overall``) -> {ene_p, ene_d, dr, ttc_r, vel, ac, dec, collisions,
   ...}; ``ene_p_reduction_vs_auto``, ``dr_increase_vs_auto_pct`` and ``oracle_gap`` -> band
   -> EneAD's figure; ``requirements`` -> A1..A8 -> {threshold, ene_p, ene_d, ttc_r, ...};
-  ``targets`` (measured against the paper's claims); ``stages``;
+  ``targets`` (measured against the paper's claims); ``diagnostics`` (this run's records
+  behind each claim, which the report's "Why" bullets are written from); ``stages``;
 - ``report.md`` with every table and each figure embedded, the figures as PNG under
   ``figures/`` and the tables as CSV under ``tables/``.
 
@@ -29,6 +30,7 @@ from enead.energy.perception import driving_range_km_per_kwh
 from enead.utils.run import write_json_atomic
 
 BANDS = ("low", "medium", "high", "overall")
+DECISION_STEP_S = 0.1  # the env's decision period: two 20 Hz perception frames per step
 METRIC_KEYS = (
     "ene_p",
     "ene_d",
@@ -159,6 +161,101 @@ def summarise(root: Path) -> dict[str, Any]:
     }
 
 
+def diagnose(root: Path, summary: dict[str, Any]) -> dict[str, Any]:
+    """This run's own measurements behind each claim against Auto (summary.json
+    ``diagnostics``; {} without both frameworks): where EneAD's perception energy goes, what
+    of the DR change perception makes, what the two policies do on their own, and SUMO's
+    record of each collision."""
+    jobs = _jobs(root / "end_to_end")
+    enead, auto = jobs.get("enead"), jobs.get("auto")
+    if enead is None or auto is None:
+        return {}
+    pair = ("enead", "auto")
+    requirement = enead["perception"].get("requirement")
+    answers = summary["dictionary_at_requirement"]
+    missing = sorted(
+        (
+            lv
+            for lv, a in answers.items()
+            if a.get("accuracy") is None or a["accuracy"] < requirement
+        ),
+        key=int,
+    )
+    overall = {name: summary["frameworks"][name]["overall"] for name in pair}
+    decision = _jobs(root / "decision")
+    policies = {}
+    for name in pair:
+        agent = jobs[name]["policy"]
+        metrics = decision.get(agent)
+        if metrics is None:
+            continue
+        test = metrics["test"]["overall"]
+        truth = (metrics.get("test_ground_truth") or {}).get("overall", {})
+        policies[name] = {
+            "agent": agent,
+            **{k: test.get(k) for k in ("ttc_r", "vel", "ac", "dec", "collisions")},
+            "collisions_ground_truth": truth.get("collisions"),
+        }
+    return {
+        "ene_p": {
+            "requirement": requirement,
+            "levels_meeting_requirement": [
+                lv for lv in sorted(answers, key=int) if lv not in missing
+            ],
+            "levels_below_requirement": missing,
+            "time_share_at_levels_below_requirement": _time_share_at_levels(
+                enead["episodes"], set(missing)
+            ),
+            "gflops_per_frame": {name: _gflops_per_frame(jobs[name]["episodes"]) for name in pair},
+        },
+        "dr": {
+            "perception_only_pct": summary["dr_increase_perception_only_pct"].get("overall"),
+            **{
+                k: {name: overall[name][k] for name in pair}
+                for k in ("ene_d", "ene_d_steady", "vel")
+            },
+        },
+        "policies": policies,
+        "collisions": {name: _collision_kinds(jobs[name]["episodes"]) for name in pair},
+    }
+
+
+def _gflops_per_frame(episodes: list[dict[str, Any]]) -> float | None:
+    """FP32-equivalent GFLOPs per 20 Hz frame over ``episodes`` (classifier included)."""
+    frames = sum(e["steps"] * 2 + 1 for e in episodes)  # two frames a step, plus the reset's
+    return sum(e["perception_flops"] for e in episodes) / frames / 1e9 if frames else None
+
+
+def _time_share_at_levels(episodes: list[dict[str, Any]], levels: set[str]) -> dict[str, Any]:
+    """Per density band and overall: the share of driving time at a (predicted) level in
+    ``levels``, from the episodes' level timelines (None where no episode has one)."""
+    at, total = {}, {}
+    for episode in episodes:
+        seconds = _level_time(episode, DECISION_STEP_S)
+        if not seconds:
+            continue
+        for band in (episode["band"], "overall"):
+            total[band] = total.get(band, 0.0) + sum(seconds.values())
+            at[band] = at.get(band, 0.0) + sum(v for lv, v in seconds.items() if lv in levels)
+    return {b: (at[b] / total[b] if total.get(b) else None) for b in BANDS if b in total}
+
+
+def _collision_kinds(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """SUMO's collision records counted: by type, rear-end ones registered before contact
+    (bumper gap above 0: SUMO's minGap rule), and those during a lane change of the ego."""
+    records = [e["collision"] for e in episodes if e.get("collision")]
+    by_type: dict[str, int] = {}
+    for r in records:
+        by_type[r["type"]] = by_type.get(r["type"], 0) + 1
+    gaps = [r["bumper_gap_m"] for r in records if r.get("bumper_gap_m") is not None]
+    return {
+        "recorded": len(records),
+        "by_type": dict(sorted(by_type.items())),
+        "rear_end_before_contact": sum(1 for g in gaps if g > 0.0),
+        "during_lane_change": sum(1 for r in records if r.get("ego_changing_lane")),
+    }
+
+
 def _dictionary_at_requirement(root: Path, enead: dict[str, Any] | None) -> dict[str, Any]:
     """{level: {configuration, accuracy}}: the tuning stage's answer at EneAD's requirement
     and the NDS it measured for it on the level's scenarios ({} without both stages)."""
@@ -207,7 +304,9 @@ def _targets(frameworks, reduction, dr_increase, gap) -> dict[str, Any]:
         "oracle_gap": {
             "measured": gap.get("overall"),
             "target_max": PAPER["oracle_gap_max"],
-            "met": gap.get("overall") is not None and gap["overall"] <= PAPER["oracle_gap_max"],
+            "met": (
+                None if gap.get("overall") is None else gap["overall"] <= PAPER["oracle_gap_max"]
+            ),
         },
     }
 
@@ -352,6 +451,7 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
     """Write summary.json, report.md, figures/ and tables/ into ``root``; returns the summary."""
     root = Path(root)
     summary = summarise(root)
+    summary["diagnostics"] = diagnose(root, summary)
     summary["stages"] = stages or {}
     figures, tables = root / "figures", root / "tables"
     figures.mkdir(parents=True, exist_ok=True)
@@ -444,6 +544,7 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
     )
     if summary["targets"]:
         lines += _claims(summary["targets"])
+        lines += _why(summary)
     _energy_breakdown(lines, jobs)
     _per_level_section(lines, summary, jobs)
     enead = jobs.get("enead")
@@ -549,10 +650,115 @@ def _claims(t: dict[str, Any]) -> list[str]:
         cells.append(row[:3] + [text])
     table = _table(["claim", "measured", "paper / target", ""], cells)
     return table + [
-        "Where a claim is not met, docs/end_to_end.md gives the measured reasons; nothing was "
-        "tuned to match the paper.",
+        "Nothing was tuned to match the paper. Below, this run's own measurements behind the "
+        "claims; docs/end_to_end.md has the longer analysis.",
         "",
     ]
+
+
+def _why(summary: dict[str, Any]) -> list[str]:
+    """A bullet per claim the run does not reproduce, from its own ``diagnostics``."""
+    t, d = summary["targets"], summary.get("diagnostics") or {}
+    if not d:
+        return []
+    bullets = []
+    ene_p = d["ene_p"]
+    if (
+        set(t["ene_p_reduction_vs_auto"]["relation"]) != {"within"}
+        and ene_p["levels_below_requirement"]
+    ):
+        share = ene_p["time_share_at_levels_below_requirement"]
+        answers = summary["dictionary_at_requirement"]
+        fallback = "; ".join(
+            f"level {lv}: {_knobs(answers[lv]['configuration'])}, NDS "
+            f"{_cell(answers[lv]['accuracy'], '.3f')}"
+            for lv in ene_p["levels_below_requirement"]
+        )
+        bands = ", ".join(
+            f"{b} {_cell(_pct(v), '.0f')} %" for b, v in share.items() if b != "overall"
+        )
+        gflops = ene_p["gflops_per_frame"]
+        bullets.append(
+            f"**Ene-P.** At the requirement {_cell(ene_p['requirement'], '.2f')} no "
+            f"configuration the tuning evaluated meets it on level(s) "
+            f"{', '.join(ene_p['levels_below_requirement'])}, so the dictionary answers its "
+            f"fallback there ({fallback}). EneAD's classifier put it at those levels "
+            f"{_cell(_pct(share.get('overall')), '.0f')} % of its driving time (per band: "
+            f"{bands}); its perception averaged {_cell(gflops['enead'], '.1f')} GFLOPs per "
+            f"frame against Auto's {_cell(gflops['auto'], '.1f')}."
+        )
+    dr = d["dr"]
+    if set(t["dr_increase_vs_auto_pct"]["relation"]) != {"within"}:
+        bullets.append(
+            f"**DR.** Perception alone (Ene-D held at Auto's) changes DR by "
+            f"{_cell(dr['perception_only_pct'], '+.2f')} %; the rest is driving energy, "
+            f"which the policy sets: Ene-D {_cell(dr['ene_d']['enead'], '.2f')} against "
+            f"Auto's {_cell(dr['ene_d']['auto'], '.2f')} kWh/100 km, "
+            f"{_cell(dr['ene_d_steady']['enead'], '.2f')} against "
+            f"{_cell(dr['ene_d_steady']['auto'], '.2f')} with the kinetic-energy change out, "
+            f"at VEL {_cell(dr['vel']['enead'], '.2f')} against {_cell(dr['vel']['auto'], '.2f')} "
+            "m/s."
+        )
+    policies = d["policies"]
+    unmet = [k for k in ("ttc_r", "ac", "dec") if not t[f"{k}_vs_auto"]["met"]]
+    if unmet and len(policies) == 2:
+        e, a = policies["enead"], policies["auto"]
+        name = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}
+        figures = ", ".join(
+            f"{name[k]} {_cell(e[k], '.2f')} against {_cell(a[k], '.2f')}" for k in unmet
+        )
+        alone = [k for k in unmet if e[k] is not None and a[k] is not None and e[k] > a[k]]
+        verdict = (
+            "the same ordering as in the loop: it is the policies'"
+            if len(alone) == len(unmet)
+            else f"the policies alone order {', '.join(name[k] for k in unmet if k not in alone)} "
+            "the other way: there the perception in the loop turns it"
+        )
+        bullets.append(
+            f"**{', '.join(name[k] for k in unmet)}.** EneAD drives the {e['agent']} policy, "
+            f"Auto the {a['agent']} one. On the decision stage's own test routes (the same "
+            f"perturbed perception for both, one training seed each) they had {figures}, "
+            f"{verdict} (three seeds: docs/decision.md)."
+        )
+    if not t["no_collisions"]["met"]:
+        kinds = d["collisions"]
+        text = "; ".join(f"{name} {_collision_text(k)}" for name, k in kinds.items())
+        truth = ""
+        if "enead" in policies:
+            e = policies["enead"]
+            truth = (
+                f" The EneAD policy also collided on the decision stage's test routes: "
+                f"{_cell(e['collisions'], 'd')} times with perception, "
+                f"{_cell(e['collisions_ground_truth'], 'd')} on ground truth."
+            )
+        bullets.append(
+            f"**Collisions**, SUMO's records: {text}. A collision counts once the follower's "
+            "gap falls below its minGap (SUMO's rule; `world.collision_min_gap_factor=0` "
+            f"counts contact only).{truth}"
+        )
+    if not bullets:
+        return []
+    return ["### Why, measured in this run", ""] + [f"- {b}" for b in bullets] + [""]
+
+
+def _collision_text(kinds: dict[str, Any]) -> str:
+    """ "3 (2 rear-end, 1 side; ...)" from :func:`_collision_kinds`."""
+    if not kinds["recorded"]:
+        return "0"
+    names = {"collision": "rear-end"}  # SUMO's type for one driving into the other's back
+    types = ", ".join(f"{n} {names.get(kind, kind)}" for kind, n in kinds["by_type"].items())
+    return (
+        f"{kinds['recorded']} ({types}; {kinds['rear_end_before_contact']} of them registered "
+        f"before contact, {kinds['during_lane_change']} during the ego's lane change)"
+    )
+
+
+def _pct(share: float | None) -> float | None:
+    return None if share is None else 100.0 * share
+
+
+def _knobs(knobs: dict[str, Any]) -> str:
+    return " ".join(str(v) for v in knobs.values())
 
 
 def _configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
@@ -573,25 +779,35 @@ def _configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, flo
     return out
 
 
+def _level_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+    """Seconds of an episode at each level its timeline picked ({} without a timeline)."""
+    timeline = episode.get("level_timeline") or []
+    if not timeline:
+        return {}
+    start = timeline[0][0]
+    times = [t - start for t, *_ in timeline] + [episode["steps"] * step_s]
+    out: dict[str, float] = {}
+    for (_, level, _), begin, end in zip(timeline, times, times[1:], strict=False):
+        out[str(level)] = out.get(str(level), 0.0) + max(0.0, end - begin)
+    return out
+
+
 def _energy_breakdown(lines, jobs) -> None:
     """Where each framework's perception FLOPs go: FLOPs per 20 Hz frame, and for the
     adaptive ones the share of driving time in each configuration."""
     rows = []
     for name in sorted(jobs, key=_framework_rank):
         episodes = jobs[name]["episodes"]
-        step_s = 0.1  # decision period (env default); 2 perception frames per step
-        frames = sum(e["steps"] * 2 + 1 for e in episodes)  # the reset frame runs too
-        flops = sum(e["perception_flops"] for e in episodes)
         seconds: dict[str, float] = {}
         for episode in episodes:
-            for label, value in _configuration_time(episode, step_s).items():
+            for label, value in _configuration_time(episode, DECISION_STEP_S).items():
                 seconds[label] = seconds.get(label, 0.0) + value
         total = sum(seconds.values()) or 1.0
         shares = ", ".join(
             f"{label} {100 * value / total:.0f} %"
             for label, value in sorted(seconds.items(), key=lambda kv: -kv[1])
         )
-        rows.append([name, _cell(flops / frames / 1e9 if frames else None, ".1f"), shares])
+        rows.append([name, _cell(_gflops_per_frame(episodes), ".1f"), shares])
     lines += [
         "Where the perception energy goes (FP32-equivalent GFLOPs per 20 Hz frame, "
         "classifier included, and the share of driving time per configuration):",
