@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import pytest
+from omegaconf import OmegaConf
 
 from enead.report.table import tabulate
 
@@ -61,6 +62,33 @@ def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
     again = run_smoke(run_dir)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "Restoring states from the checkpoint" in again.stdout + again.stderr
+
+
+def test_two_devices_train_one_model_and_rank_0_alone_writes(smoke_run, tmp_path):
+    """Lightning's DDP on two CPU processes (gloo): the training set is sharded (each rank
+    takes half the optimiser steps of one device), and only rank 0 evaluates and writes
+    metrics.json; the helper rank says so in its own log."""
+    one_device = json.loads((smoke_run[0] / "metrics.json").read_text())
+    done = run_smoke(
+        tmp_path,
+        "classifier.accelerator=cpu",
+        "classifier.devices=2",
+        "classifier.strategy=ddp",
+    )
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert metrics["trainer"]["world_size"] == 2
+    assert one_device["trainer"]["world_size"] == 1
+    images = metrics["dataset"]["train_images"]
+    batch = OmegaConf.load(tmp_path / "config_effective.yaml").classifier.batch_size
+    per_rank = -(-images // 2)  # DistributedSampler: ceil(n / 2) images each
+    assert metrics["trainer"]["optimizer_steps"] == -(-per_rank // batch) * metrics["epochs"]
+    assert one_device["trainer"]["optimizer_steps"] == -(-images // batch) * metrics["epochs"]
+    helper_logs = list(tmp_path.glob("*_ddp_process_1.log"))
+    assert helper_logs, sorted(p.name for p in tmp_path.iterdir())
+    helper = helper_logs[0].read_text()
+    assert "helper rank of a multi-device run" in helper
+    assert "metrics:" not in helper
 
 
 def test_a_bad_manifest_is_a_config_message(tmp_path):

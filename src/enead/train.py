@@ -5,6 +5,8 @@ An experiment is a YAML file in conf/experiment/ that sets ``task`` to a Python 
 - ``CONFIG_KEY``: the config node holding the experiment's settings,
 - ``Settings``: the dataclass schema of that node (validated at start-up),
 - ``run(context, settings) -> dict``: the work; its dict is written to metrics.json.
+  ``None`` instead says this process is a helper rank of a multi-device run (Lightning's
+  DDP re-runs the command once per extra device): rank 0 writes the run's outputs alone.
 
 ``train(cfg)`` validates the whole config, seeds every generator from ``seed``, runs the
 experiment guarded (a crash is logged with its config and re-raised; loggers always close),
@@ -134,6 +136,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
     start = time.perf_counter()
     with guarded(context):
         metrics = experiment.run(context, settings)
+        if metrics is None:  # a helper rank: rank 0 evaluates and writes metrics.json
+            log.info("helper rank of a multi-device run: rank 0 writes %s", output_dir)
+            return {}
         metrics = {
             "experiment": cfg.task_name,
             "seed": cfg.seed,

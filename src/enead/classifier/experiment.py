@@ -259,7 +259,7 @@ def _plots(output_dir: Path, matrix: list[list[int]], manifest: ImageManifest) -
     plt.close(figure)
 
 
-def run(context: RunContext, settings: Settings) -> dict[str, Any]:
+def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
     import timm
 
     from enead.classifier.datamodule import ScenarioImageDataModule
@@ -307,6 +307,10 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=str(last) if last.is_file() else None)
     train_s = time.perf_counter() - start
+    if trainer.global_rank != 0:
+        # Lightning's DDP runs this command once per extra device; the replicas hold the
+        # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
+        return None
     decision, truth = _mc_test(module, data.test_dataloader())
     k = manifest.levels
     matrix = confusion(truth, decision.level, k)
@@ -359,6 +363,8 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "cpu_latency_ms": latency,
         "train_s": train_s,
         "epochs": settings.epochs,
+        # processes that trained (DDP: one per device) and the optimiser steps each took
+        "trainer": {"world_size": trainer.world_size, "optimizer_steps": trainer.global_step},
     }
     log.info(
         "%s: test accuracy %.3f (argmax %.3f), %.2f GFLOPs/image, Ene-Q %s kWh/100 km",
