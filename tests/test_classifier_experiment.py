@@ -49,6 +49,9 @@ def test_metrics_json_has_every_documented_key(smoke_run):
         metrics["flops"]["encoder"] + 10 * metrics["flops"]["head_per_pass"]
     )
     assert metrics["emulated"] is True
+    from enead.classifier.experiment import resolve_precision
+
+    assert metrics["precision"] == resolve_precision("auto", "auto")  # the default, resolved
 
 
 def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
@@ -117,3 +120,30 @@ def test_table_has_a_row_per_job_and_names_a_failed_one(tmp_path):
     assert header == ["Encoder", "Accuracy (%)", "paper"]
     assert rows[0] == ["swin_t", "50.0", "94.9"]
     assert rows[1][0] == "job 1: failed (no metrics.json)"
+
+
+@pytest.mark.parametrize(
+    ("accelerator", "cuda", "cuda_bf16", "avx512_bf16", "amx", "expected"),
+    [
+        ("cpu", False, False, False, False, "32-true"),  # AVX2 only: bf16 would be emulated
+        ("cpu", False, False, True, False, "bf16-mixed"),
+        ("cpu", False, False, False, True, "bf16-mixed"),
+        ("auto", False, False, False, False, "32-true"),
+        ("cpu", True, True, False, False, "32-true"),  # asked for the CPU: its own probes
+        ("auto", True, True, False, False, "bf16-mixed"),
+        ("gpu", True, False, True, True, "16-mixed"),  # a GPU without bf16
+    ],
+)
+def test_precision_auto_follows_the_hardware(
+    monkeypatch, accelerator, cuda, cuda_bf16, avx512_bf16, amx, expected
+):
+    import torch
+
+    from enead.classifier.experiment import resolve_precision
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: cuda)
+    monkeypatch.setattr(torch.cuda, "is_bf16_supported", lambda *a, **k: cuda_bf16)
+    monkeypatch.setattr(torch.cpu, "_is_avx512_bf16_supported", lambda: avx512_bf16)
+    monkeypatch.setattr(torch.cpu, "_is_amx_tile_supported", lambda: amx)
+    assert resolve_precision("auto", accelerator) == expected
+    assert resolve_precision("32-true", accelerator) == "32-true"  # an explicit choice stays

@@ -38,7 +38,7 @@ classifier:
   epochs: 8
   batch_size: 32        # twice the steps of 64 in the same time: from scratch, steps count
   val_share: 0.1
-  precision: bf16-mixed
+  precision: auto       # bf16-mixed where the hardware computes bf16 natively, else fp32 on CPUs
   accelerator: auto
   devices: 1
   strategy: auto

@@ -30,7 +30,7 @@ from enead.utils.run import RunContext
 log = logging.getLogger(__name__)
 
 CONFIG_KEY = "classifier"
-PRECISIONS = ["32-true", "bf16-mixed", "16-mixed"]
+PRECISIONS = ["auto", "32-true", "bf16-mixed", "16-mixed"]
 
 
 @dataclass
@@ -48,7 +48,12 @@ class Settings:
     val_share: float = spec(
         0.1, help="share of training scenarios held out for validation", min=0.0, exclusive_max=1.0
     )
-    precision: str = spec("bf16-mixed", help="Lightning precision", choices=PRECISIONS)
+    precision: str = spec(
+        "auto",
+        help="Lightning precision; auto = bf16-mixed where the hardware computes bf16 natively "
+        "(a GPU with bf16, a CPU with AVX-512 BF16 or AMX), else 32-true on a CPU",
+        choices=PRECISIONS,
+    )
     gradient_clip_val: float = spec(
         0.0, help="clip the gradient norm at this value (0 = off; Swin's recipe uses 5)", min=0.0
     )
@@ -63,6 +68,26 @@ class Settings:
         exclusive_min=0.0,
     )
     latency_runs: int = spec(20, help="timed batch-1 CPU inferences for the latency", min=1)
+
+
+def resolve_precision(precision: str, accelerator: str) -> str:
+    """Lightning's precision for ``precision``; ``auto`` picks by hardware.
+
+    bf16 autocast on a CPU without native bf16 is emulated: on an AMD EPYC with AVX2 only, a
+    Swin-T training step (batch 32, 48 x 96) took 21 s in bf16-mixed against 0.75 s in fp32
+    (docs/performance.md). So ``auto`` is bf16-mixed on a CUDA GPU that supports it (else
+    16-mixed) and on a CPU with AVX-512 BF16 or AMX tiles, and 32-true on any other CPU.
+    """
+    if precision != "auto":
+        return precision
+    on_gpu = accelerator in ("gpu", "cuda") or (accelerator == "auto" and torch.cuda.is_available())
+    if on_gpu:
+        return "bf16-mixed" if torch.cuda.is_bf16_supported() else "16-mixed"
+    native = [
+        getattr(torch.cpu, name, lambda: False)()  # private probes: absent means unknown
+        for name in ("_is_avx512_bf16_supported", "_is_amx_tile_supported")
+    ]
+    return "bf16-mixed" if any(native) else "32-true"
 
 
 def _trainer(context: RunContext, settings: Settings):
@@ -85,7 +110,7 @@ def _trainer(context: RunContext, settings: Settings):
             pl.callbacks.ModelCheckpoint(dirpath=checkpoints, save_last="link"),
             pl.callbacks.LearningRateMonitor(),
         ],
-        precision=settings.precision,
+        precision=resolve_precision(settings.precision, settings.accelerator),
         gradient_clip_val=settings.gradient_clip_val or None,
         accelerator=settings.accelerator,
         devices=settings.devices,
@@ -363,6 +388,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         "cpu_latency_ms": latency,
         "train_s": train_s,
         "epochs": settings.epochs,
+        "precision": trainer.precision,  # as resolved (classifier.precision=auto by default)
         # processes that trained (DDP: one per device) and the optimiser steps each took
         "trainer": {"world_size": trainer.world_size, "optimizer_steps": trainer.global_step},
     }
