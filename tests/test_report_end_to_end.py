@@ -239,3 +239,14 @@ def test_no_why_section_when_every_claim_holds(tmp_path):
     summary = write_report(tmp_path)
     assert summary["targets"]["ene_p_reduction_vs_auto"]["met"] is True
     assert "### Why" not in (tmp_path / "report.md").read_text()
+
+
+def test_the_band_figure_has_a_visible_panel_for_every_metric(tmp_path):
+    """Every column of the end-to-end table but the episode count gets its own panel (a
+    fixed 2 x 4 grid once dropped the in-loop NDS and blanked DEC's panel)."""
+    from enead.report.end_to_end import COLUMNS, _bar_charts
+
+    frameworks = {"auto": {"low": {k: 1.0 for k, _, _ in COLUMNS}}}
+    titles = _bar_charts(tmp_path / "bands.png", frameworks)
+    assert titles == [header for key, header, _ in COLUMNS if key != "episodes"]
+    assert (tmp_path / "bands.png").stat().st_size > 10_000

@@ -352,18 +352,20 @@ def _csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
     path.write_text(buffer.getvalue())
 
 
-def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> None:
-    """The paper's figures: one bar chart per metric, frameworks grouped by density band."""
+def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> list[str]:
+    """The paper's figures: one bar chart per metric, frameworks grouped by density band;
+    returns the panels' titles in order."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    metrics = [c for c in COLUMNS if c[0] not in ("episodes", "collisions")]
+    metrics = [c for c in COLUMNS if c[0] != "episodes"]
     bands = [b for b in BANDS if any(b in f for f in frameworks.values())]
     names = list(frameworks)
-    figure, axes = plt.subplots(2, 4, figsize=(17, 7))
+    columns = math.ceil(len(metrics) / 2)  # a grid of two rows that fits every metric
+    figure, axes = plt.subplots(2, columns, figsize=(3.5 * columns, 7), squeeze=False)
     width = 0.8 / max(1, len(names))
     for axis, (key, header, _) in zip(axes.flat, metrics, strict=False):
         for offset, name in enumerate(names):
@@ -377,12 +379,14 @@ def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> None:
             )
         axis.set_xticks(range(len(bands)), bands)
         axis.set_title(header)
-    axes.flat[-1].axis("off")
+    for axis in axes.flat[len(metrics) :]:  # an odd count leaves one panel empty
+        axis.axis("off")
     axes.flat[0].legend(fontsize=7, ncol=2)
     figure.suptitle("End to end per density band (embedded SUMO world, emulated perception)")
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
+    return [header for _, header, _ in metrics]
 
 
 def _requirement_plot(path: Path, requirements: dict[str, dict[str, Any]]) -> None:
