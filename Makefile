@@ -10,7 +10,7 @@ STAMP := $(VENV)/.enead-installed
 PYTEST := $(PY) -m pytest
 
 .DEFAULT_GOAL := help
-.PHONY: help install lock lint test test-full smoke bench reproduce reproduce-smoke clean
+.PHONY: help install lock lint test test-full smoke bench reproduce reproduce-full reproduce-smoke clean
 
 help: ## Show the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | \
@@ -52,6 +52,9 @@ bench: $(STAMP) ## Performance benchmarks (figures go to docs/performance.md by 
 
 reproduce: $(STAMP) ## The whole EneAD pipeline on the embedded world -> reports/default/report.md
 	$(PY) -m enead.reproduce
+
+reproduce-full: $(STAMP) ## The same plus the encoder, tuning-study and 3-seed RL tables (about 4.5 h)
+	$(PY) -m enead.reproduce --full
 
 reproduce-smoke: $(STAMP) ## The same pipeline at CI size (a few minutes) -> reports/smoke/
 	$(PY) -m enead.reproduce --smoke

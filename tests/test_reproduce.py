@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import re
+from pathlib import Path
 
 from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
 
@@ -129,3 +130,71 @@ def test_a_change_of_enead_code_reruns_a_cached_stage(tmp_path, monkeypatch):
     assert real == reproduce.code_fingerprint() and len(real) == 16  # stable
     monkeypatch.setattr(reproduce, "code_fingerprint", lambda: "edited-emulator")
     assert reproduce.run_stage(energy, folder, smoke=True)[0] == "done"
+
+
+def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists(
+    tmp_path, monkeypatch
+):
+    """--full's stages: a recipe sweep or a command-line module, finished when its table
+    file exists (then cached); the commands get the CI sizes, the inputs and the folder."""
+    import subprocess
+
+    import enead.reproduce as reproduce
+
+    stages = {s.name: s for s in reproduce.EXTENDED}
+    assert list(stages) == ["encoders", "tuning_study", "agents"]
+    commands = []
+
+    def fake_run(command, *args, **kwargs):  # the stage's job: it writes its table
+        commands.append(command)
+        out = [c.split("=", 1)[1] for c in command if c.startswith("hydra.sweep.dir=")]
+        folder = Path(out[0] if out else command[command.index("--out") + 1])
+        (folder / stages[folder.name].marker).write_text("# a table\n")
+        return subprocess.CompletedProcess(command, 0)
+
+    monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
+    (tmp_path / "tuning").mkdir()
+    (tmp_path / "tuning" / "dictionary.yaml").write_text("instances: []\n")
+    for name in stages:
+        assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "done"
+        assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "cached"
+    encoders, study, agents = commands
+    study_folder = str(tmp_path / "tuning_study")
+    assert study[1:] == [
+        "-m",
+        "enead.tuning.study",
+        "--smoke",
+        "--seeds",
+        "2",
+        "--out",
+        study_folder,
+    ]
+    assert "classifier/encoder=swin_t,vit,mobilenet,resnet50" in encoders
+    assert "+smoke=ci" in encoders and "+smoke=ci" in agents
+    assert f"decision.env.perception.dictionary={tmp_path / 'tuning' / 'dictionary.yaml'}" in agents
+    assert "agent=enead,pdqn,rpdqn,pddpg,rule" in agents
+    # without --smoke the study takes its 10 seeds (another key: it runs again)
+    assert reproduce.run_stage(stages["tuning_study"], Path(study_folder), smoke=False)[0] == "done"
+    assert commands[-1][3:5] == ["--seeds", "10"]
+
+
+def test_the_report_embeds_the_full_runs_tables_and_names_the_command_without_them(tmp_path):
+    from enead.report.end_to_end import write_report
+
+    decision = tmp_path / "decision" / "enead"
+    decision.mkdir(parents=True)
+    test = {"ttc_r": 1.0, "vel": 20.0, "ac": 0.1, "dec": 0.1, "collisions": 0}
+    training = {"frames": 10, "seconds": 1.0}
+    (decision / "metrics.json").write_text(
+        json.dumps({"test": {"overall": test}, "training": training})
+    )
+    write_report(tmp_path)
+    assert "`make reproduce-full`, not part of this run" in (tmp_path / "report.md").read_text()
+    (tmp_path / "agents").mkdir()
+    (tmp_path / "agents" / "decision_agents.md").write_text(
+        "# Robust decision: the agents\n\n| agent | runs |\n|---|---|\n| enead | 3 |\n"
+    )
+    write_report(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert "### Robust decision: the agents\n\n| agent | runs |\n|---|---|\n| enead | 3 |" in report
+    assert "`make reproduce-full`, not part of this run" not in report

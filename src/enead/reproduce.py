@@ -1,4 +1,8 @@
-"""``python -m enead.reproduce [--smoke] [--run NAME]``: the EneAD pipeline, stage by stage.
+"""``python -m enead.reproduce [--smoke] [--full] [--run NAME]``: EneAD's pipeline by stage.
+
+``--full`` adds the paper's tables that do not fit the default run's hour: the four encoders'
+classifier table, the tuning methods' curves with the meta transfer (10 seeds), and the RL
+table of five agents over three seeds (about 3.5 more hours on 2 cores).
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
@@ -39,8 +43,15 @@ class Stage:
     # and the files' contents are part of the cache key
     inputs: tuple[tuple[str, str], ...] = ()
     overrides: tuple[str, ...] = ()  # the stage's own overrides, after +experiment
+    # a command-line module instead of an experiment: python -m MODULE *args --out <folder>
+    module: str | None = None
+    module_args: tuple[str, ...] = ()
+    smoke_args: tuple[str, ...] = ()  # instead of module_args under --smoke: its CI sizes
+    marker: str | None = None  # the file whose presence means the stage finished
 
     def finished(self, folder: Path) -> bool:
+        if self.marker:
+            return (folder / self.marker).is_file()
         if self.recipe:
             return all((folder / job / "metrics.json").is_file() for job in self.jobs)
         return (folder / "metrics.json").is_file()
@@ -101,6 +112,35 @@ STAGES = (
 )
 
 
+# ``--full``: the tables whose runs exceed the default hour, after the default stages.
+EXTENDED = (
+    Stage(
+        "encoders",
+        "classifier",
+        "the classifier table: Swin-T against ViT, MobileNetV2 and ResNet-50",
+        recipe="classifier_encoders",
+        marker="classifier_encoders.md",
+    ),
+    Stage(
+        "tuning_study",
+        "tune",
+        "the tuning methods' curves and the meta transfer over 10 seeds",
+        module="enead.tuning.study",
+        module_args=("--seeds", "10"),
+        smoke_args=("--smoke", "--seeds", "2"),
+        marker="summary.md",
+    ),
+    Stage(
+        "agents",
+        "decision",
+        "the RL table: EneAD, P-DQN, RP-DQN, P-DDPG and the rule driver over three seeds",
+        recipe="decision_agents",
+        marker="decision_agents.md",
+        inputs=(("decision.env.perception.dictionary", DICTIONARY),),
+    ),
+)
+
+
 def stage_built(stage: Stage) -> bool:
     return (config_dir() / "experiment" / f"{stage.experiment}.yaml").is_file()
 
@@ -149,6 +189,8 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     }
     if stage.recipe:
         key["recipe"] = (sweeps_dir() / f"{stage.recipe}.yaml").read_text()
+    if stage.module:  # the module reads the config itself; its arguments are its settings
+        key["module"] = [stage.module, *(stage.smoke_args if smoke else stage.module_args)]
     record = folder / "stage.json"
     previous = json.loads(record.read_text()) if record.is_file() else None
     if previous == key and stage.finished(folder):
@@ -162,7 +204,9 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     folder.mkdir(parents=True, exist_ok=True)
     record.write_text(json.dumps(key) + "\n")  # first: an interrupted run then resumes
     start = time.perf_counter()
-    if stage.recipe:  # the recipe names the experiment; ours must agree
+    if stage.module:
+        command = [sys.executable, "-m", *key["module"], "--out", str(folder)]
+    elif stage.recipe:  # the recipe names the experiment; ours must agree
         command = sweep.command(stage.recipe, [*overrides[1:], f"hydra.sweep.dir={folder}"])
         if f"+experiment={stage.experiment}" not in command:
             raise SystemExit(f"sweeps/{stage.recipe}.yaml does not run {stage.experiment}")
@@ -194,22 +238,28 @@ def _file_hash(path: Path) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m enead.reproduce", description=__doc__)
     parser.add_argument("--smoke", action="store_true", help="every stage at CI size")
+    parser.add_argument(
+        "--full",
+        action="store_true",
+        help="also the tables beyond the default hour: encoders, tuning study, RL agents",
+    )
     parser.add_argument("--run", default=None, help="report name (default: default or smoke)")
     parser.add_argument("--reports", default="reports", help="where reports/<run>/ goes")
     args = parser.parse_args(argv)
     run_name = args.run or ("smoke" if args.smoke else "default")
     root = Path(args.reports).resolve() / run_name
-    missing = [s.experiment for s in STAGES if not stage_built(s)]
+    stages_to_run = STAGES + (EXTENDED if args.full else ())
+    missing = [s.experiment for s in stages_to_run if not stage_built(s)]
     if missing:  # every stage exists; a missing file is a broken install
         raise SystemExit(f"conf/experiment/ lacks {sorted(set(missing))}: reinstall EneAD")
     print(f"EneAD reproduction '{run_name}' -> {root}")
     stages: dict[str, dict] = {}
     started = time.perf_counter()
-    for index, stage in enumerate(STAGES, start=1):
-        print(f"[{index}/{len(STAGES)}] {stage.name}: {stage.what} ...", flush=True)
+    for index, stage in enumerate(stages_to_run, start=1):
+        print(f"[{index}/{len(stages_to_run)}] {stage.name}: {stage.what} ...", flush=True)
         status, seconds = run_stage(stage, root / stage.name, args.smoke)
         print(
-            f"[{index}/{len(STAGES)}] {stage.name}: {status}"
+            f"[{index}/{len(stages_to_run)}] {stage.name}: {status}"
             + (f" in {seconds:.0f} s" if status == "done" else ""),
             flush=True,
         )

@@ -447,6 +447,20 @@ def _tuning_curve(path: Path, results: dict[str, Any]) -> None:
     plt.close(figure)
 
 
+def _embed_table(lines: list[str], path: Path) -> bool:
+    """Append a stage's markdown table (``make reproduce-full``), its title as a sub-heading;
+    False when the stage did not run."""
+    if not path.is_file():
+        return False
+    text = path.read_text().strip().splitlines()
+    title = text[0].lstrip("# ").strip() if text and text[0].startswith("#") else path.stem
+    body = text[1:] if text and text[0].startswith("#") else text
+    while body and not body[0].strip():
+        body = body[1:]
+    lines += [f"### {title}", "", *body, ""]
+    return True
+
+
 def _figure(lines: list[str], name: str, caption: str) -> None:
     lines += [f"![{caption}](figures/{name})", "", f"*{caption}*", ""]
 
@@ -885,11 +899,13 @@ def _classifier_section(lines, root, figures) -> None:
             ]
         ],
     )
-    lines += [
-        "The paper's table compares Swin-T with ViT, MobileNet and ResNet-50: "
-        "`python -m enead.sweep classifier_encoders` (not part of this run: 24 min on 2 cores).",
-        "",
-    ]
+    if not _embed_table(lines, root / "encoders" / "classifier_encoders.md"):
+        lines += [
+            "The paper's table compares Swin-T with ViT, MobileNet and ResNet-50: "
+            "`python -m enead.sweep classifier_encoders`, or `make reproduce-full` (not part "
+            "of this run: 24 min on 2 cores).",
+            "",
+        ]
     image = root / "classifier" / "classifier.png"
     if image.is_file():
         shutil.copyfile(image, figures / "classifier.png")
@@ -924,10 +940,25 @@ def _tuning_section(lines, root, figures, tables) -> None:
     lines += [
         "Each cell: model, frames skipped, interpolation. The paper's table at A6: "
         + "; ".join(f"level {k}: {v}" for k, v in PAPER["configurations"].items())
-        + ". The tuning curves of the other methods and the transfer curve come from "
-        "`python -m enead.tuning.study` (docs/tuning.md), not part of this run.",
+        + ".",
         "",
     ]
+    study = root / "tuning_study"
+    if _embed_table(lines, study / "summary.md"):
+        for name, caption in (
+            ("tuning_curves.png", "Normalised computation of the incumbent dictionary per method"),
+            ("transfer.png", "Level 2 with the meta prior against from scratch"),
+        ):
+            if (study / name).is_file():
+                shutil.copyfile(study / name, figures / f"study_{name}")
+                _figure(lines, f"study_{name}", caption)
+    else:
+        lines += [
+            "The tuning curves of the other methods and the transfer curve come from "
+            "`python -m enead.tuning.study` (docs/tuning.md) or `make reproduce-full`, not "
+            "part of this run.",
+            "",
+        ]
     results = _load(root / "tuning" / "optimization_results.json")
     if results:
         _tuning_curve(figures / "tuning_curves.png", results)
@@ -977,10 +1008,15 @@ def _decision_section(lines, root, figures, tables) -> None:
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
         "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "
-        "and seeds with the true surroundings (what perception errors cost it). All five "
-        "agents over three seeds: `python -m enead.sweep decision_agents` (docs/decision.md).",
+        "and seeds with the true surroundings (what perception errors cost it).",
         "",
     ]
+    if not _embed_table(lines, root / "agents" / "decision_agents.md"):
+        lines += [
+            "All five agents over three seeds: `python -m enead.sweep decision_agents` "
+            "(docs/decision.md) or `make reproduce-full`, not part of this run.",
+            "",
+        ]
     for name in jobs:
         image = root / "decision" / name / "decision.png"
         if image.is_file():
