@@ -49,6 +49,33 @@ def write_run(root, frameworks: dict[str, dict]) -> None:
         (folder / "metrics.json").write_text(json.dumps(data))
 
 
+FAST = {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}
+FULL = {"tune.model": "bevfusion_e", "tune.skip": 0, "tune.interpolation": "linear"}
+
+
+def write_tuning(root, instances: list[tuple[int, float, float, dict]]) -> None:
+    """tuning/optimization_results.json of a two-configuration sweep: per instance (level,
+    NDS of FAST, NDS of FULL, the dictionary's answer at 0.74)."""
+
+    def tuned(level: int, fast_nds: float, full_nds: float, answer: dict) -> dict:
+        history = [
+            {"job": 0, "status": "ok", "params": FAST, "values": {"flops": 1.0, "nds": fast_nds}},
+            {"job": 1, "status": "ok", "params": FULL, "values": {"flops": 9.0, "nds": full_nds}},
+        ]
+        return {
+            "overrides": [f"tune.level={level}"],
+            "history": history,
+            "dictionary": {"0.74": answer},
+        }
+
+    results = {
+        "objectives": {"flops": "minimize", "nds": "maximize"},
+        "instances": [tuned(*instance) for instance in instances],
+    }
+    (root / "tuning").mkdir()
+    (root / "tuning" / "optimization_results.json").write_text(json.dumps(results))
+
+
 def test_ratios_against_auto_and_the_oracle(tmp_path):
     write_run(
         tmp_path,
@@ -87,26 +114,7 @@ def test_the_report_names_missing_stages_and_writes_whole_files(tmp_path):
 def test_the_dictionarys_promise_per_level_beside_what_the_loop_delivered(tmp_path):
     """summary.json's per-level keys and the report's table: the NDS the tuning stage measured
     for each level's answer at EneAD's requirement, and the in-loop NDS per true level."""
-    fast = {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}
-    full = {"tune.model": "bevfusion_e", "tune.skip": 0, "tune.interpolation": "linear"}
-
-    def tuned(level: int, answer: dict) -> dict:
-        history = [
-            {"job": 0, "status": "ok", "params": fast, "values": {"flops": 1.0, "nds": 0.6}},
-            {"job": 1, "status": "ok", "params": full, "values": {"flops": 9.0, "nds": 0.8}},
-        ]
-        return {
-            "overrides": [f"tune.level={level}"],
-            "history": history,
-            "dictionary": {"0.74": answer},
-        }
-
-    results = {
-        "objectives": {"flops": "minimize", "nds": "maximize"},
-        "instances": [tuned(1, full), tuned(2, full)],
-    }
-    (tmp_path / "tuning").mkdir()
-    (tmp_path / "tuning" / "optimization_results.json").write_text(json.dumps(results))
+    write_tuning(tmp_path, [(1, 0.6, 0.8, FULL), (2, 0.6, 0.8, FULL)])
     enead, oracle = metrics("enead", 1.0, 15.0), metrics("oracle", 0.8, 15.0)
     for job, delivered in ((enead, {"1": 0.79, "2": 0.61}), (oracle, {"1": 0.78, "2": 0.7})):
         job["perception_nds_per_true_level"] = delivered
@@ -126,26 +134,7 @@ def test_the_report_explains_each_unmet_claim_with_the_runs_own_records(tmp_path
     """diagnostics (summary.json) and the "Why" bullets, on a run where level 2 meets the
     requirement with no configuration, EneAD's policy is rougher than RP-DQN's and SUMO
     recorded two collisions; every figure checkable by hand."""
-    fast = {"tune.model": "sparsebev", "tune.skip": 9, "tune.interpolation": "linear"}
-    full = {"tune.model": "bevfusion_e", "tune.skip": 0, "tune.interpolation": "linear"}
-
-    def tuned(level: int, fast_nds: float, full_nds: float, answer: dict) -> dict:
-        history = [
-            {"job": 0, "status": "ok", "params": fast, "values": {"flops": 1.0, "nds": fast_nds}},
-            {"job": 1, "status": "ok", "params": full, "values": {"flops": 9.0, "nds": full_nds}},
-        ]
-        return {
-            "overrides": [f"tune.level={level}"],
-            "history": history,
-            "dictionary": {"0.74": answer},
-        }
-
-    results = {
-        "objectives": {"flops": "minimize", "nds": "maximize"},
-        "instances": [tuned(1, 0.76, 0.8, fast), tuned(2, 0.6, 0.7, full)],  # 2 falls back
-    }
-    (tmp_path / "tuning").mkdir()
-    (tmp_path / "tuning" / "optimization_results.json").write_text(json.dumps(results))
+    write_tuning(tmp_path, [(1, 0.76, 0.8, FAST), (2, 0.6, 0.7, FULL)])  # 2 falls back
     knobs_fast = {"model": "sparsebev", "skip": 9, "interpolation": "linear"}
     knobs_full = {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}
     auto = metrics("auto", ene_p=1.5, ene_d=17.0)  # Ene-P reduction 1.5x: below the paper's
