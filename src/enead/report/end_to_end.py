@@ -354,7 +354,7 @@ def _csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
 
 def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> list[str]:
     """The paper's figures: one bar chart per metric, frameworks grouped by density band;
-    returns the panels' titles in order."""
+    returns the titles of the visible panels in order."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -386,7 +386,7 @@ def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> list[str]:
     figure.tight_layout()
     figure.savefig(path, dpi=110)
     plt.close(figure)
-    return [header for _, header, _ in metrics]
+    return [axis.get_title() for axis in axes.flat if axis.axison]
 
 
 def _requirement_plot(path: Path, requirements: dict[str, dict[str, Any]]) -> None:
@@ -599,7 +599,7 @@ def _per_level_section(lines, summary, jobs) -> None:
             [
                 lv,
                 str(episodes[lv]),
-                " ".join(str(v) for v in knobs.values()) if knobs else "-",
+                _knobs(knobs) if knobs else "-",
                 _cell(answer.get("accuracy"), ".3f"),
             ]
             + [_cell(per_level[name].get(lv), ".3f") for name in names]
@@ -721,19 +721,19 @@ def _why(summary: dict[str, Any]) -> list[str]:
     unmet = [k for k in ("ttc_r", "ac", "dec") if not t[f"{k}_vs_auto"]["met"]]
     if unmet and len(policies) == 2:
         e, a = policies["enead"], policies["auto"]
-        name = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}
+        label = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}
         figures = ", ".join(
-            f"{name[k]} {_cell(e[k], '.2f')} against {_cell(a[k], '.2f')}" for k in unmet
+            f"{label[k]} {_cell(e[k], '.2f')} against {_cell(a[k], '.2f')}" for k in unmet
         )
         alone = [k for k in unmet if e[k] is not None and a[k] is not None and e[k] > a[k]]
         verdict = (
             "the same ordering as in the loop: it is the policies'"
             if len(alone) == len(unmet)
-            else f"the policies alone order {', '.join(name[k] for k in unmet if k not in alone)} "
+            else f"the policies alone order {', '.join(label[k] for k in unmet if k not in alone)} "
             "the other way: there the perception in the loop turns it"
         )
         bullets.append(
-            f"**{', '.join(name[k] for k in unmet)}.** EneAD drives the {e['agent']} policy, "
+            f"**{', '.join(label[k] for k in unmet)}.** EneAD drives the {e['agent']} policy, "
             f"Auto the {a['agent']} one. On the decision stage's own test routes (the same "
             f"perturbed perception for both, one training seed each) they had {figures}, "
             f"{verdict} (three seeds: docs/decision.md)."
@@ -779,35 +779,34 @@ def _knobs(knobs: dict[str, Any]) -> str:
     return " ".join(str(v) for v in knobs.values())
 
 
-def _configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
-    """Seconds of an episode spent in each configuration ("model/skip/interpolation")."""
-
-    def label(knobs):
-        return "none" if knobs is None else "{model} skip {skip} {interpolation}".format(**knobs)
-
-    duration = episode["steps"] * step_s
-    timeline = episode.get("level_timeline") or []
-    if not timeline:
-        return {label(episode["configuration"]): duration}
-    start = timeline[0][0]
-    times = [t - start for t, *_ in timeline] + [duration]
-    out: dict[str, float] = {}
-    for (_, _, knobs), begin, end in zip(timeline, times, times[1:], strict=False):
-        out[label(knobs)] = out.get(label(knobs), 0.0) + max(0.0, end - begin)
-    return out
-
-
-def _level_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
-    """Seconds of an episode at each level its timeline picked ({} without a timeline)."""
+def _timeline_seconds(episode: dict[str, Any], step_s: float, key) -> dict[str, float]:
+    """Seconds of an episode per ``key(level, knobs)`` of its level timeline's segments
+    ({} without a timeline)."""
     timeline = episode.get("level_timeline") or []
     if not timeline:
         return {}
     start = timeline[0][0]
     times = [t - start for t, *_ in timeline] + [episode["steps"] * step_s]
     out: dict[str, float] = {}
-    for (_, level, _), begin, end in zip(timeline, times, times[1:], strict=False):
-        out[str(level)] = out.get(str(level), 0.0) + max(0.0, end - begin)
+    for (_, level, knobs), begin, end in zip(timeline, times, times[1:], strict=False):
+        out[key(level, knobs)] = out.get(key(level, knobs), 0.0) + max(0.0, end - begin)
     return out
+
+
+def _configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+    """Seconds of an episode spent in each configuration ("model/skip/interpolation")."""
+
+    def label(knobs):
+        return "none" if knobs is None else "{model} skip {skip} {interpolation}".format(**knobs)
+
+    return _timeline_seconds(episode, step_s, lambda _, knobs: label(knobs)) or {
+        label(episode["configuration"]): episode["steps"] * step_s
+    }
+
+
+def _level_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+    """Seconds of an episode at each level its timeline picked ({} without a timeline)."""
+    return _timeline_seconds(episode, step_s, lambda level, _: str(level))
 
 
 def _energy_breakdown(lines, jobs) -> None:
@@ -933,7 +932,7 @@ def _tuning_section(lines, root, figures, tables) -> None:
         row = [" ".join(instance["overrides"])]
         for t in thresholds:
             p = answers.get(t)
-            row.append("-" if p is None else " ".join(str(v) for v in p.values()))
+            row.append("-" if p is None else _knobs(p))
         rows.append(row)
     lines += _table(header, rows)
     _csv(tables / "configurations.csv", header, rows)
