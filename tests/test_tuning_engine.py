@@ -136,6 +136,31 @@ def test_meta_prior_is_the_mean_of_previous_estimates_and_predicts_before_data()
     np.testing.assert_allclose(mean[far], estimate[far], atol=0.35)
 
 
+def test_own_data_uncertainty_keeps_an_exact_prior_from_making_the_model_certain():
+    """An exact prior leaves residuals of zero: the residual forest is certain everywhere,
+    while "own_data" keeps the spread of a forest on the observations alone."""
+    truth, configurations = instance(seed=0)
+    for index in range(len(configurations)):
+        truth.tell(index, evaluate(configurations[index]))
+    exact = truth.function_estimate()  # the true normalised function, every point observed
+    residual, _ = instance(seed=0, prior=exact)
+    own, _ = instance(seed=0, prior=exact, meta_uncertainty="own_data")
+    alone, _ = instance(seed=0)  # the same observations, no prior
+    for tuner in (residual, own, alone):
+        for index in tuner.ask(2) + [3, 9]:
+            tuner.tell(index, evaluate(configurations[index]))
+    residual_mean, residual_std = residual.predict()
+    own_mean, own_std = own.predict()
+    _, alone_std = alone.predict()
+    np.testing.assert_allclose(own_mean, residual_mean)  # the spread changes, not the mean
+    np.testing.assert_allclose(residual_mean, exact, atol=1e-9)
+    assert residual_std.max() < 1e-4
+    np.testing.assert_allclose(own_std, np.maximum(residual_std, alone_std))
+    assert own_std.max() > 0.05
+    with pytest.raises(TuningError, match="meta_uncertainty = 'wide'; allowed"):
+        instance(seed=0, meta_uncertainty="wide")
+
+
 @pytest.mark.parametrize("method", ["heuristic", "rl"])
 def test_baselines_never_repeat_and_cover_the_space(method):
     from enead.tuning.baselines import PROPOSERS

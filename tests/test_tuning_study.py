@@ -7,7 +7,14 @@ import csv
 import numpy as np
 import pytest
 
-from enead.tuning.study import main, normalised_cc, replay
+from enead.tuning.study import (
+    draw_noise,
+    evaluations_to_tolerance,
+    main,
+    normalised_cc,
+    replay,
+    tolerant_costs,
+)
 from enead.tuning.surrogate import DiscreteSpace
 
 
@@ -31,7 +38,10 @@ def test_study_writes_curves_and_summary(tmp_path):
             b <= a + 1e-12 for a, b in zip(means, means[1:], strict=False)
         )
     summary = (tmp_path / "summary.md").read_text()
-    assert "median evaluations to the exhaustive dictionary" in summary
+    assert "median evaluations to the exhaustive dictionary | within the noise |" in summary
+    # the draw-noise table: one row per level (CI: 2), each with a measured spread
+    noise_rows = [line for line in summary.splitlines() if line.startswith("| 1 | 0.")]
+    assert len(noise_rows) == 1 and "%" in noise_rows[0]
     # every level after the first, from scratch and with both meta priors (CI: 2 levels)
     for variant in ("from scratch", "the paper's mean", "rank-weighted"):
         rows = [line for line in summary.splitlines() if line.startswith("| bo, level 2, ")]
@@ -64,3 +74,41 @@ def test_study_takes_its_own_requirements_and_refuses_bad_ones(tmp_path, capsys)
             main(["--smoke", "--out", str(tmp_path / "bad"), "--thresholds", bad])
         assert message in capsys.readouterr().err
     assert not (tmp_path / "bad").exists()  # refused before anything is written
+
+
+VALUES = np.array([[1.0, 0.5], [0.5, 0.45], [3.0, 0.7], [1.5, 0.65], [9.0, 0.8], [4.5, 0.78]])
+
+
+def test_tolerant_costs_raise_each_requirement_by_the_tolerance():
+    # 0.6 -> cheapest meeting 0.6 is 1.5 (0.65); raised by 0.06 to 0.66: 3.0 (0.7);
+    # 0.75 + 0.06 = 0.81: nothing meets it -> the highest cost, 9.0
+    assert tolerant_costs(VALUES, [0.6, 0.75], 0.0) == {0.6: 1.5, 0.75: 4.5}
+    assert tolerant_costs(VALUES, [0.6, 0.75], 0.06) == {0.6: 3.0, 0.75: 9.0}
+
+
+def test_evaluations_to_tolerance_counts_until_every_answer_is_cheap_enough():
+    space = DiscreteSpace.of({"model": ["a", "b", "c"], "skip": [0, 1]})
+    # evaluated in order: the anchors 1 (0.5) and 4 (9.0), then 2 (3.0, 0.7), 3 (1.5, 0.65)
+    tuner = replay("random", space, VALUES, seed=0, budget=2)
+    for index in (2, 3, 0, 5):
+        tuner.tell(index, {"flops_per_s": VALUES[index, 0], "vehicle_nds": VALUES[index, 1]})
+    # exact at 0.6 needs configuration 3 (the fourth evaluation); within 0.06 configuration 2
+    # (3.0) is already as good as the exhaustive answer for 0.66
+    assert evaluations_to_tolerance(tuner, VALUES, [0.6], 0.0) == 4
+    assert evaluations_to_tolerance(tuner, VALUES, [0.6], 0.06) == 3
+    # 0.75 needs configuration 5 (4.5), the sixth; nothing meets 0.81, so the anchor suffices
+    assert evaluations_to_tolerance(tuner, VALUES, [0.75], 0.0) == 6
+    assert evaluations_to_tolerance(tuner, VALUES, [0.75], 0.06) == 2
+
+
+def test_draw_noise_measures_the_spread_and_the_answers_another_draw_keeps():
+    def table(nds):
+        return {"levels": {"1": [[c, q] for c, q in zip(VALUES[:, 0], nds, strict=True)]}}
+
+    first = table(VALUES[:, 1])
+    # the second draw moves configuration 3 below 0.6 (the answer for 0.6 becomes 2)
+    second = table(VALUES[:, 1] + np.array([0.0, 0.0, 0.0, -0.06, 0.0, 0.0]))
+    noise = draw_noise([first, second], [0.6, 0.75])[1]
+    assert noise["max_std"] == pytest.approx(0.06 / np.sqrt(2))
+    assert noise["median_std"] == 0.0
+    assert noise["answers_kept"] == 0.5  # 0.75 keeps 5, 0.6 changes from 3 to 2

@@ -116,6 +116,7 @@ def test_too_many_failures_stop_with_a_message(tmp_path):
         ("+hydra.sweeper.requirements.map=[0.5]", "requirements.map: not an objective"),
         ("hydra.sweeper.anchors=[['model=tiny'],['model=large','skip=0']]", "outside the space"),
         ("hydra.sweeper.fallback=cheapest", "fallback = 'cheapest'; allowed"),
+        ("hydra.sweeper.meta_uncertainty=wide", "meta_uncertainty = 'wide'; allowed"),
     ],
 )
 def test_bad_config_is_a_clear_error_at_setup(tmp_path, override, message):
@@ -157,16 +158,22 @@ def test_tune_experiment_searches_the_paper_knob_space():
         assert values == knobs[key.removeprefix("tune.")], key
 
 
-@pytest.mark.parametrize("method", ["heuristic", "rl", "random", "exhaustive", "bo-rank"])
+@pytest.mark.parametrize(
+    "method", ["heuristic", "rl", "random", "exhaustive", "bo-rank", "bo-own-data"]
+)
 def test_every_method_runs_through_the_sweeper(tmp_path, method):
     if method == "bo-rank":  # bo with the ranking-weighted meta prior on the second instance
         chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.meta_weighting=rank"]
+    elif method == "bo-own-data":  # the meta prior with the own data's spread as a floor
+        chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.meta_uncertainty=own_data"]
     else:
         chosen = [f"hydra.sweeper.method={method}"]
     folder, done = sweep(tmp_path, *chosen, "hydra.sweeper.max_evals=5")
     assert done.returncode == 0, done.stderr[-3000:]
     results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
     assert len(results["instances"]) == 2
+    if method == "bo-own-data":
+        assert results["meta_uncertainty"] == "own_data"
     for instance in results["instances"]:
         params = [tuple(h["params"].values()) for h in instance["history"]]
         assert len(params) == len(set(params)) == 5

@@ -32,13 +32,27 @@ def values(c):
     }
 
 
-@pytest.mark.parametrize("observed, meta", [(10, False), (40, False), (40, True)])
-def test_ask_with_80_configurations(benchmark, observed, meta):
+@pytest.mark.parametrize(
+    "observed, meta, uncertainty",
+    [
+        (10, False, "residual"),
+        (40, False, "residual"),
+        (40, True, "residual"),
+        (40, True, "own_data"),
+    ],
+)
+def test_ask_with_80_configurations(benchmark, observed, meta, uncertainty):
     configurations = SPACE.configurations()
     low = SPACE.index({"model": "sparsebev", "skip": 9, "interpolation": "linear"})
     high = SPACE.index({"model": "bevfusion_e", "skip": 0, "interpolation": "linear"})
     prior = meta_prior([np.random.default_rng(0).uniform(0, 1, (80, 2))]) if meta else None
-    tuner = Instance(SPACE, {"flops": "minimize", "nds": "maximize"}, (low, high), prior=prior)
+    tuner = Instance(
+        SPACE,
+        {"flops": "minimize", "nds": "maximize"},
+        (low, high),
+        prior=prior,
+        meta_uncertainty=uncertainty,
+    )
     order = [low, high] + [
         i for i in np.random.default_rng(1).permutation(80) if i not in (low, high)
     ]

@@ -13,7 +13,11 @@ Surrogate: one random forest per objective (surrogate.Forest). Without a prior i
 the normalised observations. With a meta prior (the average of the normalised objective
 functions of the instances tuned before, paper eq. "f_meta"), the forest is fitted to the
 residuals observation - prior, so the prediction starts as the prior and each observation
-corrects it where it lands: the instance's own data take over as they arrive.
+corrects it where it lands: the instance's own data take over as they arrive. The spread is
+the residual forest's (``meta_uncertainty="residual"``) or, with ``"own_data"``, the larger of
+that and the spread of a forest on the instance's own observations alone (SMAC's default,
+as the paper initialises sigma^2): the prior moves the mean but never makes the model surer
+than its own data do.
 
 Acquisition: exact 2-D EHVI (ehvi.py) over every configuration not yet evaluated. A batch of
 q > 1 is chosen by the Kriging believer: each pick is assumed to return its predicted mean and
@@ -39,6 +43,8 @@ DIRECTIONS = ("minimize", "maximize")
 # What the dictionary answers for a requirement that no evaluated configuration meets: the
 # paper's rule (the highest-computation configuration), or the most accurate one evaluated.
 FALLBACKS = ("highest_cost", "most_accurate")
+# Where a meta prior's surrogate takes its spread from (see the module docstring).
+META_UNCERTAINTIES = ("residual", "own_data")
 
 
 class TuningError(ValueError):
@@ -98,6 +104,7 @@ class Instance:
     # meta_weighting "rank": the earlier instances' estimates, weighted anew at every ask by
     # how well each ranks this instance's observations (rank_weighted_prior); overrides prior.
     sources: list[NDArray] | None = None
+    meta_uncertainty: str = "residual"  # or "own_data": see the module docstring
     history: list[Observation] = field(default_factory=list)
     failed: set[int] = field(default_factory=set)  # evaluations that failed: never re-asked
 
@@ -116,6 +123,10 @@ class Instance:
         if not (0 <= low < size and 0 <= high < size) or low == high:
             raise TuningError(
                 f"anchors {self.anchors}: two different configurations of 0..{size - 1}"
+            )
+        if self.meta_uncertainty not in META_UNCERTAINTIES:
+            raise TuningError(
+                f"meta_uncertainty = {self.meta_uncertainty!r}; allowed: {list(META_UNCERTAINTIES)}"
             )
         if self.prior is not None and np.shape(self.prior) != (size, 2):
             raise TuningError(f"prior has shape {np.shape(self.prior)}, expected ({size}, 2)")
@@ -196,6 +207,9 @@ class Instance:
             mean, variance = forest.predict(self.features)
             if prior is not None:
                 mean = mean + prior[:, column]
+                if self.meta_uncertainty == "own_data":
+                    own = Forest(self.seed).fit(self.features[indices], points[:, column])
+                    variance = np.maximum(variance, own.predict(self.features)[1])
             means.append(mean)
             stds.append(np.sqrt(variance))
         return np.column_stack(means), np.column_stack(stds)

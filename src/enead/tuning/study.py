@@ -31,9 +31,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from enead.tuning.baselines import PROPOSERS
-from enead.tuning.engine import Instance, meta_prior
+from enead.tuning.engine import Instance, dictionary_answers, meta_prior
 from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
@@ -41,12 +42,17 @@ OBJECTIVES = {"flops_per_s": "minimize", "vehicle_nds": "maximize"}
 VARIANT_NAMES = {
     "scratch": "from scratch",
     "meta": "meta prior (the paper's mean of the earlier levels)",
+    "meta_own_data": "meta prior, spread at least the own data's (meta_uncertainty: own_data)",
     "rank": "meta prior, rank-weighted (meta_weighting: rank)",
 }
 
 
-def build_table(overrides: list[str], workers: int) -> dict[str, Any]:
-    """Every configuration on every level: {space, levels: {level: [[flops_per_s, nds]...]}}."""
+def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str, Any]:
+    """Every configuration on every level: {space, levels: {level: [[flops_per_s, nds]...]}}.
+
+    ``redraw`` > 0 seeds the detector emulators' random draws with the run's seed + redraw
+    (the scenarios and their levels stay the run's): the same evaluation drawn anew, which
+    measures how much of a configuration's NDS is the draw."""
     from enead.config import compose_groups
     from enead.config.validate import validate_node
     from enead.perception.configuration import Configuration, ConfigurationEvaluator
@@ -82,9 +88,11 @@ def build_table(overrides: list[str], workers: int) -> dict[str, Any]:
     knobs = dict(groups["knobs"].knobs)
     space = DiscreteSpace.of(knobs)
     configurations = space.configurations()
-    key = hashlib.sha256(
-        json.dumps([[r.sha256 for r in records], levels, knobs, cfg.seed, overrides]).encode()
-    ).hexdigest()[:16]
+    draws = cfg.seed + redraw
+    identity = [[r.sha256 for r in records], levels, knobs, cfg.seed, overrides]
+    if redraw:  # the run's own draws keep the key they always had
+        identity.append({"redraw": redraw})
+    key = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
     path = cache_dir / "tuning_tables" / f"{key}.json"
     if path.is_file():
         return json.loads(path.read_text())
@@ -100,7 +108,7 @@ def build_table(overrides: list[str], workers: int) -> dict[str, Any]:
             groups["device"],
             chosen,
             cache_dir,
-            cfg.seed,
+            draws,
             groups["world"].step_s,
         )
         start = time.perf_counter()
@@ -131,11 +139,18 @@ def replay(
     budget: int,
     prior: np.ndarray | None = None,
     sources: list[np.ndarray] | None = None,
+    meta_uncertainty: str = "residual",
 ) -> Instance:
     """One instance tuned against the table by ``method`` for ``budget`` evaluations (with
     the meta prior ``prior``, or the rank-weighted ``sources``)."""
     tuner = Instance(
-        space, OBJECTIVES, _anchors(values), seed=seed, prior=prior, sources=sources or None
+        space,
+        OBJECTIVES,
+        _anchors(values),
+        seed=seed,
+        prior=prior,
+        sources=sources or None,
+        meta_uncertainty=meta_uncertainty,
     )
     rng = np.random.default_rng(seed)
     order = [int(i) for i in rng.permutation(len(values))]
@@ -179,6 +194,66 @@ def evaluations_to_oracle(
     return None
 
 
+def tolerant_costs(
+    values: NDArray, thresholds: list[float], tolerance: float
+) -> dict[float, float]:
+    """Per requirement x, the cost of the cheapest configuration in the table that meets
+    x + tolerance (the highest-computation configuration's when none does): a dictionary
+    answer no costlier than that is as good as the exhaustive one within ``tolerance``."""
+    highest = float(values[:, 0].max())
+    costs = {}
+    for x in thresholds:
+        meeting = values[values[:, 1] >= x + tolerance, 0]
+        costs[x] = float(meeting.min()) if len(meeting) else highest
+    return costs
+
+
+def evaluations_to_tolerance(
+    tuner: Instance, values: NDArray, thresholds: list[float], tolerance: float
+) -> int | None:
+    """Evaluations until every answer of the dictionary costs no more than the exhaustive
+    answer for the requirement raised by ``tolerance`` (tolerant_costs)."""
+    bound = tolerant_costs(values, thresholds, tolerance)
+    history = tuner.history
+    try:
+        for n in range(2, len(history) + 1):
+            tuner.history = history[:n]
+            answers = tuner.dictionary(thresholds)
+            if all(values[answers[x], 0] <= bound[x] for x in thresholds):
+                return n
+    finally:
+        tuner.history = history
+    return None
+
+
+def draw_noise(tables: list[dict[str, Any]], thresholds: list[float]) -> dict[int, dict]:
+    """How much of the table is the detector emulators' draw: per level, the standard
+    deviation of each configuration's NDS over the tables (the same evaluation drawn with
+    different seeds; median and max over the configurations), and the share of the
+    exhaustive dictionary's answers (the first table's) that each other draw gives too."""
+    noise = {}
+    for level in tables[0]["levels"]:
+        stack = np.array([t["levels"][level] for t in tables])  # (draws, N, 2)
+        spread = stack[:, :, 1].std(axis=0, ddof=1)
+        answers = [_exhaustive(values, thresholds) for values in stack]
+        kept = [np.mean([other[x] == answers[0][x] for x in thresholds]) for other in answers[1:]]
+        noise[int(level)] = {
+            "median_std": float(np.median(spread)),
+            "max_std": float(spread.max()),
+            "answers_kept": float(np.mean(kept)),
+        }
+    return noise
+
+
+def _exhaustive(values: NDArray, thresholds: list[float]) -> dict[float, int]:
+    return dictionary_answers(
+        [(i, {"flops_per_s": c, "vehicle_nds": q}) for i, (c, q) in enumerate(values)],
+        OBJECTIVES,
+        thresholds,
+        _anchors(values)[1],
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m enead.tuning.study",
@@ -198,7 +273,16 @@ def main(argv: list[str] | None = None) -> int:
         "A1..A8 of conf/accuracy (levels 3-4 meet none of them: give lower ones to see the "
         "transfer where the hard levels have a non-trivial dictionary)",
     )
+    parser.add_argument(
+        "--redraws",
+        type=int,
+        default=2,
+        help="tables drawn again with other detector seeds (default 2) to measure how much "
+        "of each NDS is the draw; the reach within that noise is reported beside the exact",
+    )
     args = parser.parse_args(argv)
+    if args.redraws < 0:
+        parser.error(f"--redraws {args.redraws}: give 0 or more")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     # CI sizes: 8 short clips, 2 levels, linear filling only (no trained predictor needed)
     smoke = [
@@ -210,25 +294,31 @@ def main(argv: list[str] | None = None) -> int:
     ]
     overrides = smoke if args.smoke else []
     table = build_table(overrides, args.workers)
+    redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
     space = DiscreteSpace.of(table["knobs"])
     thresholds = args.thresholds or [float(t) for t in table["thresholds"]]
     levels = {int(k): np.array(v) for k, v in table["levels"].items()}
+    noise = draw_noise([table, *redrawn], thresholds) if redrawn else {}
+    tolerance = {level: noise[level]["median_std"] if noise else 0.0 for level in levels}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     budget = min(args.max_evals, len(space.configurations()))
     methods = ["heuristic", "rl", "bo", "random"]
     curves = {m: [] for m in methods}
     reach: dict[str, list] = {m: [] for m in methods}
-    variants = ("scratch", "meta", "rank")  # bo from scratch, the paper's mean prior, rank
+    # the same, within the draw noise (evaluations_to_tolerance, the level's median std)
+    reach_tolerant: dict[str, list] = {m: [] for m in methods}
+    # bo from scratch, the paper's mean prior (with either spread), rank-weighted
+    variants = ("scratch", "meta", "meta_own_data", "rank")
     transfer: dict[str, list] = {v: [] for v in variants}  # level 2's curves
     reach_meta: dict[tuple[int, str], list] = {}
+    reach_meta_tolerant: dict[tuple[int, str], list] = {}
     for seed in range(args.seeds):
         per_level = {m: [] for m in methods}
         scratch: dict[int, Instance] = {}  # bo from scratch per level: the transfer reuses it
         oracles: dict[int, dict[float, int]] = {}
         for level, values in levels.items():
-            full = replay("random", space, values, seed, len(values))
-            oracle = oracles[level] = full.dictionary(thresholds)
+            oracle = oracles[level] = _exhaustive(values, thresholds)
             for method in methods:
                 tuner = replay(method, space, values, seed, budget)
                 if method == "bo":
@@ -237,12 +327,15 @@ def main(argv: list[str] | None = None) -> int:
                     [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
                 )
                 reach[method].append(evaluations_to_oracle(tuner, oracle, thresholds))
+                reach_tolerant[method].append(
+                    evaluations_to_tolerance(tuner, values, thresholds, tolerance[level])
+                )
         for method in methods:  # one curve per seed: the mean over the levels
             curves[method].append(np.mean(per_level[method], axis=0).tolist())
         # Transfer, as the sweeper tunes the instances: level by level, each meta variant
         # carrying the estimates of its own earlier levels (level 1 has none: bo from scratch).
         first = scratch[min(levels)].function_estimate()
-        carried = {"meta": [first], "rank": [first]}
+        carried = {"meta": [first], "meta_own_data": [first], "rank": [first]}
         for level in sorted(levels)[1:]:
             values, oracle = levels[level], oracles[level]
             tuners = {
@@ -250,11 +343,23 @@ def main(argv: list[str] | None = None) -> int:
                 "meta": replay(
                     "bo", space, values, seed, budget, prior=meta_prior(carried["meta"])
                 ),
+                "meta_own_data": replay(
+                    "bo",
+                    space,
+                    values,
+                    seed,
+                    budget,
+                    prior=meta_prior(carried["meta_own_data"]),
+                    meta_uncertainty="own_data",
+                ),
                 "rank": replay("bo", space, values, seed, budget, sources=list(carried["rank"])),
             }
             for name, tuner in tuners.items():
                 reach_meta.setdefault((level, name), []).append(
                     evaluations_to_oracle(tuner, oracle, thresholds)
+                )
+                reach_meta_tolerant.setdefault((level, name), []).append(
+                    evaluations_to_tolerance(tuner, values, thresholds, tolerance[level])
                 )
                 if level == 2:
                     transfer[name].append(
@@ -263,7 +368,8 @@ def main(argv: list[str] | None = None) -> int:
             for name in carried:
                 carried[name].append(tuners[name].function_estimate())
         log.info("seed %d done", seed)
-    _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thresholds)
+    reaches = {"exact": (reach, reach_meta), "tolerant": (reach_tolerant, reach_meta_tolerant)}
+    _write(out, curves, reaches, transfer, noise, budget, levels, space, thresholds)
     return 0
 
 
@@ -291,16 +397,18 @@ def _median(values: list, budget: int) -> str:
     return f"{shown} (reached in {len(reached)} of {len(values)} runs)"
 
 
-def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thresholds) -> None:
+def _write(out, curves, reaches, transfer, noise, budget, levels, space, thresholds) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     iterations = list(range(2, budget + 1))
+    labels = {"bo": "bo (w/o meta)", "scratch": "bo from scratch", "meta": "meta prior (mean)"}
+    labels |= {"meta_own_data": "meta prior, own-data spread", "rank": "meta prior, rank-weighted"}
     for name, data, file in (
-        ("tuning", curves, "tuning_curves"),
-        ("transfer", transfer, "transfer"),
+        ("tuning curves, every level", curves, "tuning_curves"),
+        ("transfer to level 2", transfer, "transfer"),
     ):
         with open(out / f"{file}.csv", "w", newline="") as stream:
             writer = csv.writer(stream)
@@ -313,7 +421,7 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
         figure, axis = plt.subplots(figsize=(6, 4))
         for m, array in ((m, np.array(v)) for m, v in data.items() if v):
             mean, std = array.mean(axis=0), array.std(axis=0)
-            axis.plot(iterations, mean, label="bo (w/o meta)" if m == "bo" else m)
+            axis.plot(iterations, mean, label=labels.get(m, m))
             axis.fill_between(iterations, mean - std, mean + std, alpha=0.2)
         axis.set_xlabel("evaluations")
         axis.set_ylabel("normalised C-C (mean over requirements)")
@@ -324,17 +432,46 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
         plt.close(figure)
     configurations = space.configurations()
     a6 = min(thresholds, key=lambda t: abs(t - 0.74))
+    (reach, reach_meta), (tolerant, tolerant_meta) = reaches["exact"], reaches["tolerant"]
     lines = [
         "# Tuning study (emulated)",
         "",
         "Requirements (vehicle NDS): " + ", ".join(f"{t:g}" for t in thresholds),
         "",
-        "| method | median evaluations to the exhaustive dictionary |",
-        "|---|---|",
     ]
-    lines += [f"| {m}, every level | {_median(v, budget)} |" for m, v in reach.items()]
+    if noise:
+        lines += [
+            "How much is the draw: every configuration evaluated again with the detector "
+            "emulators seeded anew (the same scenarios): the standard deviation of its NDS "
+            "over the draws, and the share of the exhaustive dictionary's answers that "
+            "another draw gives too.",
+            "",
+            "| level | NDS std over draws, median (max) | exhaustive answers kept |",
+            "|---|---|---|",
+        ]
+        lines += [
+            f"| {level} | {n['median_std']:.4f} ({n['max_std']:.4f}) | {n['answers_kept']:.0%} |"
+            for level, n in sorted(noise.items())
+        ]
+        lines += [
+            "",
+            "Within the noise: evaluations until every answer costs no more than the "
+            "exhaustive answer for the requirement raised by the level's median std.",
+            "",
+        ]
+    header = "| method | median evaluations to the exhaustive dictionary |"
+    rule = "|---|---|"
+    if noise:
+        header, rule = header + " within the noise |", rule + "---|"
+    lines += [header, rule]
+
+    def row(label, exact, within):
+        cells = f"| {label} | {_median(exact, budget)} |"
+        return cells + (f" {_median(within, budget)} |" if noise else "")
+
+    lines += [row(f"{m}, every level", v, tolerant[m]) for m, v in reach.items()]
     lines += [
-        f"| bo, level {level}, {VARIANT_NAMES[name]} | {_median(v, budget)} |"
+        row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta[(level, name)])
         for (level, name), v in sorted(reach_meta.items())
     ]
     lines += [
@@ -345,8 +482,7 @@ def _write(out, curves, reach, transfer, reach_meta, budget, levels, space, thre
         "|---|---|",
     ]
     for level, values in levels.items():
-        full = replay("random", space, values, 0, len(values))
-        lines.append(f"| {level} | {configurations[full.dictionary([a6])[a6]]} |")
+        lines.append(f"| {level} | {configurations[_exhaustive(values, [a6])[a6]]} |")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

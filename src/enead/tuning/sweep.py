@@ -21,7 +21,13 @@ from typing import Any
 import numpy as np
 
 from enead.tuning.baselines import PROPOSERS
-from enead.tuning.engine import FALLBACKS, Instance, TuningError, meta_prior
+from enead.tuning.engine import (
+    FALLBACKS,
+    META_UNCERTAINTIES,
+    Instance,
+    TuningError,
+    meta_prior,
+)
 from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
@@ -69,6 +75,7 @@ class SweepSettings:
     convergence_tolerance: float
     convergence_patience: int
     fallback: str = "highest_cost"
+    meta_uncertainty: str = "residual"
 
     @classmethod
     def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
@@ -112,12 +119,21 @@ class SweepSettings:
             convergence_tolerance=float(settings.get("convergence_tolerance", 0.0)),
             convergence_patience=int(settings.get("convergence_patience", 5)),
             fallback=cls._fallback(settings.get("fallback", "highest_cost")),
+            meta_uncertainty=cls._uncertainty(settings.get("meta_uncertainty", "residual")),
         )
 
     @staticmethod
     def _fallback(value: Any) -> str:
         if value not in FALLBACKS:
             raise TuningError(f"hydra.sweeper.fallback = {value!r}; allowed: {list(FALLBACKS)}")
+        return str(value)
+
+    @staticmethod
+    def _uncertainty(value: Any) -> str:
+        if value not in META_UNCERTAINTIES:
+            raise TuningError(
+                f"hydra.sweeper.meta_uncertainty = {value!r}; allowed: {list(META_UNCERTAINTIES)}"
+            )
         return str(value)
 
     @staticmethod
@@ -241,6 +257,7 @@ class TuningSweep:
                 seed=s.seed + number,
                 prior=meta_prior(estimates) if transfer and not rank else None,
                 sources=list(estimates) if rank else None,
+                meta_uncertainty=s.meta_uncertainty,
             )
             rng = np.random.default_rng(s.seed + number)
             rest = [i for i in rng.permutation(len(configurations)) if i not in s.anchors]
@@ -369,6 +386,8 @@ class TuningSweep:
             {
                 "method": self.settings.method,
                 "meta": self.settings.meta,
+                "meta_weighting": self.settings.meta_weighting,
+                "meta_uncertainty": self.settings.meta_uncertainty,
                 "fallback": self.settings.fallback,
                 "objectives": dict(self.settings.objectives),
                 "instances": results,

@@ -21,6 +21,9 @@ class EneadBOSweeperConf:
     instances: list[list[str]] = field(default_factory=lambda: [[]])
     meta: bool = True  # the meta-surrogate: instance i > 1 starts from the earlier ones
     meta_weighting: str = "mean"  # mean (the paper's average) | rank (ranking-weighted)
+    # the meta surrogate's spread: residual (its residual forest's) | own_data (at least that
+    # of a forest on the instance's own observations, SMAC's default)
+    meta_uncertainty: str = "residual"
     requirements: dict[str, list[float]] = field(default_factory=dict)  # quality thresholds
     # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
     anchors: Any = None
