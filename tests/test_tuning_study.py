@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from enead.tuning.study import (
+    curve_reach,
     draw_noise,
+    exhaustive_cc,
     evaluations_to_tolerance,
     main,
     normalised_cc,
@@ -42,6 +44,7 @@ def test_study_writes_curves_and_summary(tmp_path):
     # the draw-noise table: one row per level (CI: 2), each with a measured spread
     noise_rows = [line for line in summary.splitlines() if line.startswith("| 1 | 0.")]
     assert len(noise_rows) == 1 and "%" in noise_rows[0]
+    assert "The transfer curve (transfer.png, level 2)" in summary
     # every level after the first, from scratch and with both meta priors (CI: 2 levels)
     for variant in ("from scratch", "the paper's mean", "rank-weighted"):
         rows = [line for line in summary.splitlines() if line.startswith("| bo, level 2, ")]
@@ -112,3 +115,13 @@ def test_draw_noise_measures_the_spread_and_the_answers_another_draw_keeps():
     assert noise["max_std"] == pytest.approx(0.06 / np.sqrt(2))
     assert noise["median_std"] == 0.0
     assert noise["answers_kept"] == 0.5  # 0.75 keeps 5, 0.6 changes from 3 to 2
+
+
+def test_the_curve_reading_is_the_first_count_within_five_percent_of_the_floor():
+    # VALUES' anchors cost 0.5 and 9.0; at 0.6 and 0.75 the answers cost 1.5 and 4.5
+    floor = exhaustive_cc(VALUES, [0.6, 0.75])
+    assert floor == pytest.approx(np.mean([1.0 / 8.5, 4.0 / 8.5]))
+    seeds = [[1.0, 0.5, 0.2, 0.2], [1.0, 0.3, 0.2, 0.1]]  # means 1.0, 0.4, 0.2, 0.15
+    assert curve_reach(seeds, 0.2) == 4  # the third point, at 4 evaluations
+    assert curve_reach(seeds, 0.15) == 5
+    assert curve_reach(seeds, 0.1) is None

@@ -245,6 +245,21 @@ def draw_noise(tables: list[dict[str, Any]], thresholds: list[float]) -> dict[in
     return noise
 
 
+def curve_reach(curves: list[list[float]], target: float, share: float = 0.05) -> int | None:
+    """The paper's reading of a tuning curve: the first evaluation count (curves start at 2)
+    at which the mean over seeds of the normalised C-C is within ``share`` of ``target``."""
+    mean = np.mean(curves, axis=0)
+    within = np.flatnonzero(mean <= target * (1.0 + share) + 1e-12)
+    return int(within[0]) + 2 if len(within) else None
+
+
+def exhaustive_cc(values: NDArray, thresholds: list[float]) -> float:
+    """The normalised C-C of the exhaustive dictionary (the curves' floor)."""
+    low, high = values[_anchors(values), 0]
+    answers = _exhaustive(values, thresholds)
+    return float(np.mean([(values[answers[x], 0] - low) / (high - low) for x in thresholds]))
+
+
 def _exhaustive(values: NDArray, thresholds: list[float]) -> dict[float, int]:
     return dictionary_answers(
         [(i, {"flops_per_s": c, "vehicle_nds": q}) for i, (c, q) in enumerate(values)],
@@ -474,6 +489,21 @@ def _write(out, curves, reaches, transfer, noise, budget, levels, space, thresho
         row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta[(level, name)])
         for (level, name), v in sorted(reach_meta.items())
     ]
+    if 2 in levels and any(transfer.values()):
+        floor = exhaustive_cc(levels[2], thresholds)
+        reached = {
+            VARIANT_NAMES[name]: curve_reach(data, floor) for name, data in transfer.items() if data
+        }
+        lines += [
+            "",
+            "The transfer curve (transfer.png, level 2), read as the paper reads its figure: "
+            "evaluations until the mean normalised C-C over seeds is within 5 % of the "
+            f"exhaustive dictionary's ({floor:.3f}): "
+            + "; ".join(
+                f"{name} {n if n is not None else f'> {budget}'}" for name, n in reached.items()
+            )
+            + ".",
+        ]
     lines += [
         "",
         f"Exhaustive configuration per level at {a6}:",
