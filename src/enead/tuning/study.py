@@ -27,6 +27,7 @@ import hashlib
 import json
 import logging
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -180,18 +181,25 @@ def normalised_cc(tuner: Instance, values: np.ndarray, thresholds: list[float], 
     return float(np.mean([(values[i, 0] - low) / (high - low) for i in answers.values()]))
 
 
-def evaluations_to_oracle(
-    tuner: Instance, oracle: dict[float, int], thresholds: list[float]
+def evaluations_until(
+    tuner: Instance, thresholds: list[float], accept: Callable[[dict[float, int]], bool]
 ) -> int | None:
+    """The first number of evaluations (anchors included) whose dictionary ``accept``s."""
     history = tuner.history
     try:
         for n in range(2, len(history) + 1):
             tuner.history = history[:n]
-            if tuner.dictionary(thresholds) == oracle:
+            if accept(tuner.dictionary(thresholds)):
                 return n
     finally:
         tuner.history = history
     return None
+
+
+def evaluations_to_oracle(
+    tuner: Instance, oracle: dict[float, int], thresholds: list[float]
+) -> int | None:
+    return evaluations_until(tuner, thresholds, lambda answers: answers == oracle)
 
 
 def tolerant_costs(
@@ -214,16 +222,11 @@ def evaluations_to_tolerance(
     """Evaluations until every answer of the dictionary costs no more than the exhaustive
     answer for the requirement raised by ``tolerance`` (tolerant_costs)."""
     bound = tolerant_costs(values, thresholds, tolerance)
-    history = tuner.history
-    try:
-        for n in range(2, len(history) + 1):
-            tuner.history = history[:n]
-            answers = tuner.dictionary(thresholds)
-            if all(values[answers[x], 0] <= bound[x] for x in thresholds):
-                return n
-    finally:
-        tuner.history = history
-    return None
+    return evaluations_until(
+        tuner,
+        thresholds,
+        lambda answers: all(values[answers[x], 0] <= bound[x] for x in thresholds),
+    )
 
 
 def draw_noise(tables: list[dict[str, Any]], thresholds: list[float]) -> dict[int, dict]:
