@@ -317,7 +317,6 @@ def main(argv: list[str] | None = None) -> int:
     thresholds = args.thresholds or [float(t) for t in table["thresholds"]]
     levels = {int(k): np.array(v) for k, v in table["levels"].items()}
     noise = draw_noise([table, *redrawn], thresholds) if redrawn else {}
-    tolerance = {level: noise[level]["median_std"] if noise else 0.0 for level in levels}
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     budget = min(args.max_evals, len(space.configurations()))
@@ -331,12 +330,17 @@ def main(argv: list[str] | None = None) -> int:
     transfer: dict[str, list] = {v: [] for v in variants}  # level 2's curves
     reach_meta: dict[tuple[int, str], list] = {}
     reach_meta_tolerant: dict[tuple[int, str], list] = {}
+
+    def count_within_noise(tuner: Instance, level: int) -> int | None:
+        values = levels[level]
+        return evaluations_to_tolerance(tuner, values, thresholds, noise[level]["median_std"])
+
+    oracles = {level: _exhaustive(values, thresholds) for level, values in levels.items()}
     for seed in range(args.seeds):
         per_level = {m: [] for m in methods}
         scratch: dict[int, Instance] = {}  # bo from scratch per level: the transfer reuses it
-        oracles: dict[int, dict[float, int]] = {}
         for level, values in levels.items():
-            oracle = oracles[level] = _exhaustive(values, thresholds)
+            oracle = oracles[level]
             for method in methods:
                 tuner = replay(method, space, values, seed, budget)
                 if method == "bo":
@@ -345,9 +349,8 @@ def main(argv: list[str] | None = None) -> int:
                     [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
                 )
                 reach[method].append(evaluations_to_oracle(tuner, oracle, thresholds))
-                reach_tolerant[method].append(
-                    evaluations_to_tolerance(tuner, values, thresholds, tolerance[level])
-                )
+                if noise:  # only measured with redraws
+                    reach_tolerant[method].append(count_within_noise(tuner, level))
         for method in methods:  # one curve per seed: the mean over the levels
             curves[method].append(np.mean(per_level[method], axis=0).tolist())
         # Transfer, as the sweeper tunes the instances: level by level, each meta variant
@@ -376,9 +379,10 @@ def main(argv: list[str] | None = None) -> int:
                 reach_meta.setdefault((level, name), []).append(
                     evaluations_to_oracle(tuner, oracle, thresholds)
                 )
-                reach_meta_tolerant.setdefault((level, name), []).append(
-                    evaluations_to_tolerance(tuner, values, thresholds, tolerance[level])
-                )
+                if noise:
+                    reach_meta_tolerant.setdefault((level, name), []).append(
+                        count_within_noise(tuner, level)
+                    )
                 if level == 2:
                     transfer[name].append(
                         [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
@@ -489,7 +493,7 @@ def _write(out, curves, reaches, transfer, noise, budget, levels, space, thresho
 
     lines += [row(f"{m}, every level", v, tolerant[m]) for m, v in reach.items()]
     lines += [
-        row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta[(level, name)])
+        row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta.get((level, name)))
         for (level, name), v in sorted(reach_meta.items())
     ]
     if 2 in levels and any(transfer.values()):
