@@ -10,8 +10,8 @@ import pytest
 from enead.tuning.study import (
     curve_reach,
     draw_noise,
-    exhaustive_cc,
     evaluations_to_tolerance,
+    exhaustive_cc,
     main,
     normalised_cc,
     replay,
