@@ -1,11 +1,13 @@
 """Where a decision step's time goes: wall-clock per component of the emulated, tracked env.
 
-    .venv/bin/python tests/benchmarks/env_breakdown.py [steps]
+    .venv/bin/python tests/benchmarks/env_breakdown.py [steps] [--ground-truth]
 
 Wraps the env's per-frame pieces with timers (no profiler, so no profiler overhead) and
 prints milliseconds per decision step (two 20 Hz frames), BEVFusion-e on every frame at
 medium density under a random policy, as the throughput benchmark drives it. Nested pieces
-are included in their parents (``_occlusion`` inside ``snapshot``).
+are included in their parents (``_occlusion`` inside ``snapshot``). ``--ground-truth``
+drives the same env with perception switched to ground truth: what is left is the floor
+that no perception work can lower (SUMO, its reads and the env's own bookkeeping).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ def timed(owner, name: str, label: str | None = None) -> None:
     setattr(owner, name, wrapper)
 
 
-def main(steps: int = 1000) -> None:
+def main(steps: int = 1000, ground_truth: bool = False) -> None:
     for owner, name, label in (
         (env_module.DrivingEnv, "step", "env.step (all)"),
         (env_module, "snapshot", "snapshot"),
@@ -58,7 +60,9 @@ def main(steps: int = 1000) -> None:
     env = env_module.DrivingEnv(
         {
             "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {
+            "perception": {"mode": "ground_truth"}
+            if ground_truth
+            else {
                 "mode": "emulated",
                 "assignment": "draw",
                 "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
@@ -86,4 +90,5 @@ def main(steps: int = 1000) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 1000)
+    numbers = [a for a in sys.argv[1:] if not a.startswith("--")]
+    main(int(numbers[0]) if numbers else 1000, ground_truth="--ground-truth" in sys.argv[1:])
