@@ -15,7 +15,7 @@ from tensordict import TensorDict
 
 from enead.decision.agents.rule import RuleDriver, RuleSettings
 from enead.decision.module import DecisionModule, NonFiniteError
-from enead.decision.wrappers import check_spaces, prepare, to_torchrl
+from enead.decision.wrappers import check_spaces, prepare, process_collector, to_torchrl
 
 ONE_PARAMETER = {"exploration": {"noise_start": [0.3], "noise_end": [0.05]}}
 
@@ -280,31 +280,60 @@ class _CrashingFactory:
 
 
 def test_a_dead_collector_worker_is_restarted_and_training_goes_on(tmp_path):
-    from torchrl.collectors import Collector
-
     marker = str(tmp_path / "crashed")
-
-    def make_collector(policy):
-        collector = Collector(
-            [_CrashingFactory(marker)],
-            policy,
-            backend="process",
-            num_collectors=1,
-            sync=False,
-            frames_per_batch=50,
-        )
-        collector.remote = True
-        return collector
 
     module = toy_module(
         {"name": "pdqn", "batch_size": 32},
         total_frames=400,
         updates_per_frame=0.2,
         learn_start=50,
-        make_collector=make_collector,
-        weight_sync_frames=100,
+        make_collector=lambda policy: process_collector(_CrashingFactory(marker), policy, 50),
     )
     fit(module, tmp_path)
     assert os.path.exists(marker)  # the worker did die
     assert module.collector_restarts == 1
     assert module.frames >= 400
+
+
+class _ProbePolicy(torch.nn.Module):
+    """Choice 0, parameters 0, and its weight and frame count copied into each step."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.weight = torch.nn.Parameter(torch.zeros(()))
+        self.register_buffer("frames", torch.zeros((), dtype=torch.long))
+
+    def forward(self, observation):
+        batch = observation.shape[:-1]
+        return (
+            torch.zeros(batch, dtype=torch.long),
+            torch.zeros((*batch, 2, 1)),
+            self.weight.detach().expand(batch).clone(),
+            self.frames.expand(batch).clone(),
+        )
+
+
+def test_the_collector_process_acts_with_the_learners_weights_as_they_change():
+    """The worker reads the learner's weights and frame count in place, without a push;
+    the reason the training loop pushes nothing (torchrl 0.16's atomic default would break
+    this silently, so process_collector names the scheme)."""
+    from tensordict.nn import TensorDictModule
+
+    probe = _ProbePolicy()
+    policy = TensorDictModule(
+        probe, in_keys=["observation"], out_keys=["lane", "params", "seen_weight", "seen_frames"]
+    )
+    collector = process_collector(lambda: to_torchrl(ParamTarget()), policy, 20)
+    batches = iter(collector)
+    try:
+        first = next(batches)
+        assert (first["seen_weight"] == 0).all() and (first["seen_frames"] == 0).all()
+        with torch.no_grad():  # as an optimiser step and the frame counter do
+            probe.weight.add_(1.0)
+            probe.frames.add_(100)
+        # batches already under way may predate the change; later ones all see it
+        seen = [next(batches) for _ in range(6)][-3:]
+        for batch in seen:
+            assert (batch["seen_weight"] == 1).all() and (batch["seen_frames"] == 100).all()
+    finally:
+        collector.shutdown()

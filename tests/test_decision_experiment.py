@@ -95,3 +95,21 @@ def test_the_ground_truth_drive_is_the_run_on_ground_truth(tmp_path):
     ]
     assert driven == second["test"]
     assert first["test"]["overall"]["ene_p"] > 0 == second["test"]["overall"]["ene_p"]
+
+
+def test_a_seed_trains_the_same_run_again_with_the_env_in_process(tmp_path):
+    """collector_process=false (the recipes' mode) repeats a seed exactly: the same test
+    metrics, episodes and network. (With the collector process, the default, it does not:
+    the worker reads the weights while the learner writes them; docs/decision.md.)"""
+    overrides = ("decision.training.collector_process=false", "decision.eval_ground_truth=false")
+    first = run(tmp_path / "first", *overrides)
+    second = run(tmp_path / "second", *overrides)
+    assert first.returncode == 0 and second.returncode == 0, first.stderr[-2000:]
+    a, b = (
+        json.loads((tmp_path / name / "metrics.json").read_text()) for name in ("first", "second")
+    )
+    assert a["training"]["updates"] > 0  # it learned, so the network's updates are compared
+    assert a["test"] == b["test"] and a["episodes"] == b["episodes"]
+    assert (tmp_path / "first" / "policy.pt").read_bytes() == (
+        tmp_path / "second" / "policy.pt"
+    ).read_bytes()

@@ -19,3 +19,4 @@ decision:
     learn_start: 1000
     collector_process: true   # the env steps in its own process beside the learner
   eval_workers: 2
+  eval_ground_truth: true   # drive the test routes once more on ground truth (what perception costs)

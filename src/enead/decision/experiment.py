@@ -41,9 +41,6 @@ class TrainingSettings:
     collector_process: bool = spec(
         True, help="step the environment in its own process, beside the learner"
     )
-    weight_sync_frames: int = spec(
-        1000, help="frames between weight pushes to the collector process", min=1
-    )
     checkpoint_every: int = spec(
         2_000, help="optimizer steps between checkpoints (Lightning's global step)", min=1
     )
@@ -149,7 +146,7 @@ def build_module(settings: Settings, context: RunContext):
     from torchrl.collectors import Collector
 
     from enead.decision.module import DecisionModule
-    from enead.decision.wrappers import check_spaces, to_torchrl
+    from enead.decision.wrappers import check_spaces, process_collector, to_torchrl
 
     probe = _env(settings.env, "train", context)
     observation_size, choices, params = check_spaces(probe)
@@ -163,17 +160,8 @@ def build_module(settings: Settings, context: RunContext):
             env.set_seed(seed)
             return Collector(env, policy, frames_per_batch=frames_per_batch)
         # the environment steps in its own process (libsumo: one simulation per process)
-        # while this one learns; weights and the frame count follow after every batch
-        collector = Collector(
-            [EnvFactory(settings.env, context)],
-            policy,
-            backend="process",
-            num_collectors=1,
-            sync=False,
-            frames_per_batch=frames_per_batch,
-        )
-        collector.remote = True
-        return collector
+        # while this one learns, with the learner's weights as they change
+        return process_collector(EnvFactory(settings.env, context), policy, frames_per_batch)
 
     t = settings.training
     return DecisionModule(
@@ -189,7 +177,6 @@ def build_module(settings: Settings, context: RunContext):
         range_m=context.shared["world"].sensor.range_m,
         accel_scale_mps2=settings.env.accel_scale_mps2,
         make_collector=make_collector,
-        weight_sync_frames=t.weight_sync_frames,
     )
 
 

@@ -179,7 +179,6 @@ class DecisionModule(pl.LightningModule):
         range_m: float = 50.0,
         accel_scale_mps2: float = 3.0,
         make_collector: Callable[[nn.Module], Any] | None = None,
-        weight_sync_frames: int = 1000,
     ) -> None:
         super().__init__()
         self.save_hyperparameters(ignore=["make_collector"])
@@ -225,7 +224,6 @@ class DecisionModule(pl.LightningModule):
         self.updates = 0
         self.collector_restarts = 0
         self.training_seconds = 0.0  # over every run that trained this module (resumes add)
-        self.weight_sync_frames, self._synced_at = weight_sync_frames, 0
         self._pending: TensorDictBase | None = None
         self._episode_return = 0.0
         self._collector = None
@@ -324,7 +322,6 @@ class DecisionModule(pl.LightningModule):
         if stored is not None:
             self.buffer.extend(stored)
         if self.loss is None or len(self.buffer) < max(self.learn_start, self.settings.batch_size):
-            self._sync_collector()  # the frame count drives the remote exploration schedule
             return None
         actor_optim, critic_optim = self.optimizers()
         updates = max(1, round(batch.numel() * self.updates_per_frame))
@@ -346,7 +343,6 @@ class DecisionModule(pl.LightningModule):
                 self.clip_gradients(actor_optim, self.settings.grad_clip, "norm")
                 actor_optim.step()
             self.loss.soft_update(self.settings.tau)
-        self._sync_collector()
         # logged once per collected batch: Lightning's log() costs about a millisecond
         self.log("train/loss_critic", loss_critic.item(), prog_bar=True)
         self.log("train/td_error_abs", td_error.abs().mean().item())
@@ -355,17 +351,6 @@ class DecisionModule(pl.LightningModule):
         self.log("train/epsilon", self.acting.agent.epsilon())
         self.log("train/frames", float(self.frames), prog_bar=True)
         return None
-
-    def _sync_collector(self) -> None:
-        """Push the weights and the frame count to a collector in another process.
-
-        Every ``weight_sync_frames`` frames, not every batch: a sync costs about as much
-        as collecting 40 steps (measured: 215 -> 124 steps/s when syncing every 100).
-        """
-        remote = self._collector is not None and getattr(self._collector, "remote", False)
-        if remote and self.frames - self._synced_at >= self.weight_sync_frames:
-            self._collector.update_policy_weights_()
-            self._synced_at = self.frames
 
     def _log_episodes(self, batch: TensorDictBase) -> None:
         """Mean return and collision share of the episodes that ended in this batch."""

@@ -5,7 +5,7 @@ The agents need ``Dict(lane=Discrete(K), params=Box(-1, 1, (K, P)))`` actions an
 names what does not fit; :class:`WithActionMask` gives a Box-observation environment an
 all-allowed mask; :func:`to_torchrl` wraps it with torchrl's GymWrapper (a Dict action works
 there, a Tuple does not) and reads ``info["executed_params"]`` where the environment
-reports it.
+reports it; :func:`process_collector` steps one in its own process beside the learner.
 """
 
 from __future__ import annotations
@@ -77,3 +77,26 @@ def to_torchrl(env: gym.Env):
             )
         )
     return wrapped
+
+
+def process_collector(make_env, policy, frames_per_batch: int):
+    """torchrl's collector stepping ``make_env()`` in one worker process, asynchronously.
+
+    The worker acts with the learner's weights and frame count as they change: they live in
+    shared memory and the worker reads them in place (``atomic=False``, torchrl 0.15's
+    behaviour, named here because 0.16 makes atomic copies the default, which would freeze
+    the worker's policy until an explicit push). So nothing is pushed, and which weights act
+    at which step depends on timing: runs in this mode are not reproducible step for step.
+    """
+    from torchrl.collectors import Collector
+    from torchrl.weight_update import SharedMemWeightSyncScheme
+
+    return Collector(
+        [make_env],
+        policy,
+        backend="process",
+        num_collectors=1,
+        sync=False,
+        frames_per_batch=frames_per_batch,
+        weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=False)},
+    )
