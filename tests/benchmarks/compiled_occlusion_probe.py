@@ -27,7 +27,8 @@ except ImportError:
         "(the command in this file's docstring) and put it on PYTHONPATH"
     )
 
-import enead.decision.env as env_module
+from throughput_env import drive_randomly, throughput_env  # this folder (a script)
+
 import enead.world.clip as clip
 from enead.world.geometry import occlusion
 
@@ -94,25 +95,8 @@ def recorded_frames(steps: int) -> list[tuple]:
         return occlusion(centre, yaw, size_lwh, valid, sensor_height_m, rays)
 
     clip.occlusion = record  # the closed loop's one-frame snapshots call it per frame
-    env = env_module.DrivingEnv(
-        {
-            "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {
-                "mode": "emulated",
-                "assignment": "draw",
-                "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
-                "tracking": {"coast_s": 1.0},
-            },
-        },
-        cache_dir=tempfile.mkdtemp(),
-    )
-    env.reset(seed=0, options={"route": 0})
-    rng = np.random.default_rng(0)
-    for _ in range(steps):
-        action = {"lane": int(rng.integers(3)), "params": rng.uniform(-1, 1, (3, 2))}
-        _, _, terminated, truncated, _ = env.step(action)
-        if terminated or truncated:
-            env.reset(options={"route": 0})
+    env = throughput_env("emulated", 1.0, tempfile.mkdtemp())
+    drive_randomly(env, steps, np.random.default_rng(0))
     env.close()
     clip.occlusion = occlusion
     return frames

@@ -19,6 +19,7 @@ import tempfile
 import time
 
 import numpy as np
+from throughput_env import drive_randomly, throughput_env  # this folder (a script)
 
 import enead.decision.env as env_module
 import enead.perception.emulator as emulator
@@ -57,33 +58,11 @@ def main(steps: int = 1000, ground_truth: bool = False) -> None:
         (sim.HighwaySimulation, "apply_ego_control", "SUMO control"),
     ):
         timed(owner, name, label)
-    env = env_module.DrivingEnv(
-        {
-            "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {"mode": "ground_truth"}
-            if ground_truth
-            else {
-                "mode": "emulated",
-                "assignment": "draw",
-                "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
-                "tracking": {"coast_s": 1.0},
-            },
-        },
-        cache_dir=tempfile.mkdtemp(),
-    )
-    env.reset(seed=0, options={"route": 0})
+    env = throughput_env("ground_truth" if ground_truth else "emulated", 1.0, tempfile.mkdtemp())
     rng = np.random.default_rng(0)
-
-    def run(n: int) -> None:
-        for _ in range(n):
-            action = {"lane": int(rng.integers(3)), "params": rng.uniform(-1, 1, (3, 2))}
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset(options={"route": 0})
-
-    run(100)  # warm up
+    drive_randomly(env, 100, rng)  # warm up
     spent.clear()
-    run(steps)
+    drive_randomly(env, steps, rng)
     env.close()
     for label, seconds in sorted(spent.items(), key=lambda item: -item[1]):
         print(f"{label:28s} {1000 * seconds / steps:6.3f} ms per step")

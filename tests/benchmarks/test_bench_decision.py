@@ -11,37 +11,18 @@ import numpy as np
 import pytest
 import torch
 
-from enead.decision.env import DrivingEnv
+from .throughput_env import drive_randomly, throughput_env
 
 pytestmark = [pytest.mark.benchmark, pytest.mark.sumo]
 
 STEPS = 200
 
 
-PERCEPTION = {
-    # the detector on every frame (level 3-4's configuration): the most perception work
-    "emulated": {
-        "mode": "emulated",
-        "assignment": "draw",
-        "configurations": [{"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}],
-    },
-    "ground_truth": {"mode": "ground_truth"},
-}
-
-
 @pytest.fixture(
     scope="module", params=[("emulated", 1.0), ("emulated", 0.0), ("ground_truth", 0.0)]
 )
 def env(request, tmp_path_factory):
-    mode, coast_s = request.param
-    env = DrivingEnv(
-        {
-            "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {**PERCEPTION[mode], "tracking": {"coast_s": coast_s}},
-        },
-        cache_dir=tmp_path_factory.mktemp("cache"),
-    )
-    env.reset(seed=0, options={"route": 0})
+    env = throughput_env(*request.param, tmp_path_factory.mktemp("cache"))
     yield env
     env.close()
 
@@ -49,17 +30,9 @@ def env(request, tmp_path_factory):
 def test_env_steps_at_medium_density_random_policy(benchmark, env):
     """STEPS decision steps (two 20 Hz frames each) of a random policy, no resets."""
     rng = np.random.default_rng(0)
-    space = env.action_space
 
     def run():
-        for _ in range(STEPS):
-            action = {
-                "lane": int(rng.integers(3)),
-                "params": rng.uniform(-1, 1, space["params"].shape).astype(np.float32),
-            }
-            _, _, terminated, truncated, _ = env.step(action)
-            if terminated or truncated:
-                env.reset(options={"route": 0})
+        drive_randomly(env, STEPS, rng)
 
     benchmark.pedantic(run, rounds=3, iterations=1)
     benchmark.extra_info["steps_per_round"] = STEPS
