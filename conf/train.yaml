@@ -10,6 +10,7 @@ defaults:
   - accuracy: paper       # accuracy requirements A1..A8
   - world: highway        # the SUMO traffic world
   - perception: default   # the detector zoo: published figures and fitted emulators
+  - levels: default       # difficulty levels: labeller, k, draws; levels.json
   - _self_
 
 task_name: train     # names the output folder; every experiment sets its own

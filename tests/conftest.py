@@ -56,3 +56,35 @@ def run_cli(
         text=True,
         timeout=timeout,
     )
+
+
+@pytest.fixture(scope="session")
+def small_levels():
+    """small_levels(count) -> a levels artefact (enead.perception.levels.Levels) cut from 12
+    short clips with one labeller draw, built once per count: for envs whose routes need true
+    levels (the default artefact is cut from 640 clips of 20 s)."""
+    built = {}
+
+    def make(count: int):
+        if count not in built:
+            from enead.config import compose_groups
+            from enead.perception.levels import LevelSettings, levels_for
+            from enead.world.dataset import build_dataset
+            from enead.world.scenario import ScenarioSetSettings
+
+            _, shared = compose_groups("world", "energy", "perception")
+            cache = os.environ["ENEAD_CACHE_DIR"]
+            clips = ScenarioSetSettings(count=12, duration_s=4.0, test_fraction=0.0)
+            dataset, _ = build_dataset(
+                shared["world"], clips, 0, shared["energy"], cache, workers=0
+            )
+            settings = LevelSettings(
+                count=count, draws=1, cut="equal", retest=False, workers=1, min_share=0.0
+            )
+            built[count] = levels_for(
+                list(dataset), shared["perception"], settings, 0, shared["world"].step_s, cache,
+                "the tests",
+            )  # fmt: skip
+        return built[count]
+
+    return make

@@ -217,9 +217,10 @@ def test_missing_corrupt_or_wrongly_sized_images_fail_with_their_name(tmp_path):
 
 
 @pytest.mark.sumo
-def test_dataset_build_labels_by_nds_and_regenerates_exactly_a_changed_scenario(tmp_path):
+def test_dataset_build_labels_by_kind_and_regenerates_exactly_a_changed_scenario(tmp_path):
     from enead.classifier.dataset import ImageSetSettings, build_image_dataset
     from enead.config import compose_groups
+    from enead.perception.levels import LevelSettings
     from enead.world.scenario import ScenarioSetSettings
 
     _, groups = compose_groups("world", "energy", "perception")
@@ -227,19 +228,23 @@ def test_dataset_build_labels_by_nds_and_regenerates_exactly_a_changed_scenario(
         scenarios=ScenarioSetSettings(count=8, duration_s=3.0),
         images_per_scenario=2,
         tile_hw=[16, 24],
-        levels=4,
         workers=0,
     )
-    args = (groups["world"], groups["energy"], groups["perception"], settings, 0, tmp_path)
+    level_settings = LevelSettings(count=2, draws=2, workers=1)
+    args = (
+        groups["world"], groups["energy"], groups["perception"], settings, level_settings, 0,
+        tmp_path,
+    )  # fmt: skip
     manifest, stats = build_image_dataset(*args)
-    assert stats["left_out_no_vehicle"] == 8 - stats["scenarios"]
-    assert stats["rendered"] == stats["scenarios"] >= 6 and stats["reused"] == 0
-    by_nds = sorted(manifest.scenarios, key=lambda s: -s["vehicle_nds"])
-    n = len(by_nds)
-    sizes = [len(group) for group in np.array_split(np.arange(n), 4)]
-    assert [s["level"] for s in by_nds] == [
-        lv for lv, size in enumerate(sizes, 1) for _ in range(size)
-    ]
+    assert stats["rendered"] == stats["scenarios"] == 8 and stats["reused"] == 0
+    # every scenario carries its kind's level from the one levels artefact
+    from enead.perception.levels import Levels
+
+    levels = Levels.load(stats["levels"]["file"])
+    specs = {r["key"]: r for r in levels.data["scenarios"]}
+    for scenario in manifest.scenarios:
+        assert scenario["level"] == specs[scenario["key"]]["level"]
+    n = len(manifest.scenarios)
     assert manifest.image_hw == (32, 72)
     assert all(
         read_image(i.path, manifest.image_hw).shape == (32, 72, 3) for i in manifest.items("train")

@@ -14,6 +14,7 @@ from enead.decision.env import KEEP, LEFT, RIGHT, DrivingEnv
 from enead.decision.observation import EGO_FEATURES, SLOTS, VEHICLE_FEATURES
 from enead.perception.emulator import ground_truth
 from enead.world.clip import snapshot
+from enead.world.scenario import draw_scenarios
 from enead.world.sim import EGO_ID
 
 pytestmark = pytest.mark.sumo
@@ -230,16 +231,25 @@ def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
     assert np.mean(differences) > 1e-3  # detector errors, misses and ghosts show
 
 
-def test_each_route_runs_its_difficulty_levels_configuration(tmp_path):
+def test_an_env_needs_levels_of_its_dictionarys_count(tmp_path, small_levels):
+    by_level = [{"model": "sparsebev", "skip": 5, "interpolation": "linear"}] * 3
+    settings = {"routes": ROUTES, "perception": {"by_level": by_level}}
+    with pytest.raises(ValueError, match="2 difficulty levels but the configuration dictionary"):
+        DrivingEnv(settings, cache_dir=tmp_path, levels=small_levels(2))
+
+
+def test_each_route_runs_its_difficulty_levels_configuration(tmp_path, small_levels):
     by_level = [
         {"model": "sparsebev", "skip": 5, "interpolation": "linear"},
         {"model": "bevfusion", "skip": 0, "interpolation": "linear"},
     ]
     settings = {"routes": ROUTES, "perception": {"mode": "emulated", "by_level": by_level}}
-    env = DrivingEnv(settings, split="test", cache_dir=tmp_path)
+    levels = small_levels(2)
+    env = DrivingEnv(settings, split="test", cache_dir=tmp_path, levels=levels)
     try:
-        levels = sorted(env.route_level.values())
-        assert levels == [1] * 5 + [2] * 5  # the 10 routes (train and test) cut in halves
+        # a route's true level is its kind's in the levels artefact
+        drawn = draw_scenarios(env.world, env.settings.routes, env.settings.route_seed)
+        assert env.route_level == {r.index: levels.level_of(r) for r in drawn}
         for index, route in enumerate(env.routes):
             _, info = env.reset(options={"route": index})
             assert info["level"] == env.route_level[route.index]

@@ -52,18 +52,18 @@ def drive(env: DrivingEnv, route: int = 0) -> dict:
             return info["episode"]
 
 
-def predicted_env(tmp_path, source, **perception) -> DrivingEnv:
+def predicted_env(tmp_path, source, levels, **perception) -> DrivingEnv:
     settings = {
         "routes": ROUTES,
         "perception": {"assignment": "predicted", "by_level": [CHEAP, FULL], **perception},
     }
-    return DrivingEnv(settings, cache_dir=tmp_path, level_source=source)
+    return DrivingEnv(settings, cache_dir=tmp_path, level_source=source, levels=levels)
 
 
 @pytest.mark.sumo
-def test_predicted_levels_switch_the_configuration_and_count_every_flop(tmp_path):
+def test_predicted_levels_switch_the_configuration_and_count_every_flop(tmp_path, small_levels):
     source = ScriptedLevels([1, 1, 2, 2, 1, 1, 1, 1, 1], period_s=1.0)
-    env = predicted_env(tmp_path, source)
+    env = predicted_env(tmp_path, source, small_levels(2))
     try:
         episode = drive(env)
         zoo = env.zoo
@@ -89,14 +89,14 @@ def test_predicted_levels_switch_the_configuration_and_count_every_flop(tmp_path
 
 
 @pytest.mark.sumo
-def test_dwell_time_holds_a_configuration_against_rapid_switching(tmp_path):
+def test_dwell_time_holds_a_configuration_against_rapid_switching(tmp_path, small_levels):
     flapping = [1, 2, 1, 2, 1, 2, 1, 2, 1]
-    env = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0))
+    env = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0), small_levels(2))
     try:
         assert drive(env)["switches"] == 8
     finally:
         env.close()
-    held = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0), min_dwell_s=3.0)
+    held = predicted_env(tmp_path, ScriptedLevels(flapping, 1.0), small_levels(2), min_dwell_s=3.0)
     try:
         timeline = drive(held)["level_timeline"]
     finally:
@@ -105,13 +105,13 @@ def test_dwell_time_holds_a_configuration_against_rapid_switching(tmp_path):
     assert len(times) >= 2 and all(np.diff(times) >= 3.0 - 1e-6)
 
 
-def test_predicted_assignment_needs_a_matching_level_source(tmp_path):
+def test_predicted_assignment_needs_a_matching_level_source(tmp_path, small_levels):
     with pytest.raises(ValueError, match="needs a level source"):
-        predicted_env(tmp_path, None)
+        predicted_env(tmp_path, None, small_levels(2))
     with pytest.raises(ValueError, match="predicts 4 difficulty levels.*dictionary has 2"):
         source = ScriptedLevels([1], 1.0)
         source.levels = 4
-        predicted_env(tmp_path, source)
+        predicted_env(tmp_path, source, small_levels(2))
 
 
 # -- the classifier as the level source ------------------------------------------------------
@@ -151,14 +151,16 @@ def tiny_checkpoint(tmp_path_factory):
 
 
 @pytest.mark.sumo
-def test_classifier_source_runs_at_its_rate_and_counts_its_flops(tmp_path, tiny_checkpoint):
+def test_classifier_source_runs_at_its_rate_and_counts_its_flops(
+    tmp_path, tiny_checkpoint, small_levels
+):
     from enead.classifier.experiment import flops_per_image
     from enead.pipeline.level_source import ClassifierSourceFactory
 
     path, module = tiny_checkpoint
     source = ClassifierSourceFactory(str(path), rate_hz=2.0, lane_width_m=3.75, seed=0)()
     assert source.levels == 2 and source.tile_hw == (32, 32)
-    env = predicted_env(tmp_path, source)
+    env = predicted_env(tmp_path, source, small_levels(2))
     try:
         episode = drive(env)
         again = drive(env)
@@ -170,6 +172,41 @@ def test_classifier_source_runs_at_its_rate_and_counts_its_flops(tmp_path, tiny_
     assert sum(episode["predictions"].values()) == 17
     # the rendered, corrupted images are seeded: the same drive predicts the same levels
     assert episode["predictions"] == again["predictions"]
+
+
+def test_the_vote_is_the_most_frequent_decision_ties_to_the_harder_level():
+    from enead.pipeline.level_source import vote
+
+    assert vote([1, 2, 2]) == 2 and vote([3, 1, 1]) == 1 and vote([4]) == 4
+    assert vote([1, 2]) == 2 and vote([3, 1, 2]) == 3  # ties: the harder level
+
+
+@pytest.mark.sumo
+def test_the_source_votes_over_its_window_of_the_routes_decisions(
+    tmp_path, tiny_checkpoint, small_levels
+):
+    """With a window of 3 the level returned is the vote of the last three MC decisions of
+    the route (none carried over from the last route)."""
+    from enead.pipeline.level_source import ClassifierSourceFactory, vote
+
+    path, _ = tiny_checkpoint
+    source = ClassifierSourceFactory(str(path), 2.0, 3.75, 0, vote_window=3)()
+    returned = []
+    original = source.classify
+
+    def spy(frame):
+        returned.append(original(frame))
+        return returned[-1]
+
+    source.classify = spy
+    env = predicted_env(tmp_path, source, small_levels(2))
+    try:
+        drive(env)
+    finally:
+        env.close()
+    decisions = source.decisions
+    assert len(decisions) == len(returned) == 17
+    assert returned == [vote(decisions[max(0, i - 2) : i + 1]) for i in range(17)]
 
 
 def test_classifier_source_names_a_missing_checkpoint(tmp_path):
@@ -260,7 +297,7 @@ def test_every_framework_composes_into_valid_settings(compose_cfg, name):
     settings = validate_node(cfg.end_to_end, Settings, "end_to_end")
     env = framework_env(settings)
     assert settings.framework.name == name
-    assert env.perception.level_cuts == "dataset"  # true levels in the classifier's terms
+    assert env.perception.dataset.count == 640  # the scenarios stage's dataset: its levels
     zoo = validate_node(cfg.perception, PerceptionConfig, "perception")
     if name in PAPER_BASELINES:
         model, policy = PAPER_BASELINES[name]
@@ -285,10 +322,15 @@ def test_in_loop_accuracy_counts_classifications_against_true_levels():
     from enead.pipeline.experiment import in_loop_accuracy
 
     episodes = [
-        {"level": 1, "predictions": {"1": 6, "2": 2}},
-        {"level": 2, "predictions": {"2": 1, "1": 1}},
+        {"level": 1, "predictions": {"1": 6, "2": 2}, "switches": 2, "distance_km": 0.5},
+        {"level": 2, "predictions": {"2": 1, "1": 1}, "switches": 1, "distance_km": 0.25},
+        {"level": 1, "predictions": {}, "switches": 0, "distance_km": 0.5},
     ]
     result = in_loop_accuracy(episodes)
     assert result["classifications"] == 10 and result["accuracy"] == pytest.approx(0.7)
     assert result["per_true_level"] == {"1": 0.75, "2": 0.5}
+    # safe: at or above the true level (level 1: all 8; level 2: the one "2")
+    assert result["safe_rate"] == pytest.approx(0.9)
+    assert result["safe_rate_per_true_level"] == {"1": 1.0, "2": 0.5}
+    assert result["switches_per_km_per_true_level"] == {"1": 2.0, "2": 4.0}
     assert in_loop_accuracy([{"level": 1, "predictions": {}}]) is None

@@ -155,6 +155,8 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
     (tmp_path / "tuning").mkdir()
     (tmp_path / "tuning" / "dictionary.yaml").write_text("instances: []\n")
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "levels.json").write_text("{}\n")
     for name in stages:
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "done"
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "cached"
@@ -173,6 +175,8 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     assert "+smoke=ci" in encoders and "+smoke=ci" in agents
     assert f"decision.env.perception.dictionary={tmp_path / 'tuning' / 'dictionary.yaml'}" in agents
     assert "agent=enead,pdqn,rpdqn,pddpg,rule" in agents
+    levels = f"levels.file={tmp_path / 'scenarios' / 'levels.json'}"  # the one levels artefact
+    assert levels in encoders and levels in agents
     # without --smoke the study takes its 10 seeds (another key: it runs again)
     assert reproduce.run_stage(stages["tuning_study"], Path(study_folder), smoke=False)[0] == "done"
     assert commands[-1][3:5] == ["--seeds", "10"]

@@ -14,13 +14,10 @@ sweep_metrics: [test.accuracy, ene_q_kwh_per_100km]
 classifier:
   data:
     scenarios:            # the scenario dataset (same as +experiment=scenarios: shared cache)
-      count: 160
+      count: 640
       duration_s: 20.0
     images_per_scenario: 16
     tile_hw: [24, 32]     # six 24 x 32 camera tiles -> a 48 x 96 stitched image
-    levels: 4             # paper: k = 4
-    labeller: sparsebev   # paper: SparseBEV is the unified detector
-    label_reruns: 8       # reruns of the labeller: how reproducible the levels are (reference)
     workers: 2
   manifest: null
   head:

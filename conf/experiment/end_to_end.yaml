@@ -17,10 +17,10 @@ sweep_metrics: [test.overall.ene_p, test.overall.ene_d, test.overall.ttc_r]
 end_to_end:
   env:
     perception:
-      # true levels by the scenario dataset's NDS boundaries: the levels the classifier learnt
-      # and the tuner tuned (the Oracle's, and what EneAD's in-loop accuracy is measured on)
-      level_cuts: dataset
-      dataset: {count: 160, duration_s: 20.0}   # +experiment=scenarios' dataset (cached)
+      # true levels: each route's kind's, from the levels artefact (levels.file) or cut from
+      # this dataset: the levels the classifier learnt and the tuner tuned (the Oracle's, and
+      # what EneAD's in-loop accuracy is measured on)
+      dataset: {count: 640, duration_s: 20.0}   # +experiment=scenarios' dataset (cached)
       dataset_seed: ${seed}
       # every frame's perception scored against the truth (vehicle NDS per episode): does a
       # configuration meet the requirement it was picked for, in the loop?
@@ -29,5 +29,6 @@ end_to_end:
   classifier:
     checkpoint: null
     rate_hz: 1.0        # one classification per second of driving (Ene-Q in metrics.json)
+    vote_window: 5      # the level is the most frequent of the last 5 decisions (hysteresis)
   repeats: 3            # each test route three times, with different perception noise
   eval_workers: 1       # the sweep runs two frameworks at once (2 cores)

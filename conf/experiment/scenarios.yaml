@@ -7,7 +7,7 @@ task: enead.world.experiment
 sweep_metrics: [frames]
 
 scenarios:
-  count: 160              # 160 clips x 20 s x 20 Hz = 64,000 frames
+  count: 640              # 640 clips x 20 s x 20 Hz = 256,000 frames
   duration_s: 20.0        # nuScenes scenes are 20 s long
   bands: [low, medium, high]
   test_fraction: 0.2      # train/test 4:1, by scenario

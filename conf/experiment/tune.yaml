@@ -16,8 +16,6 @@ tune:
   dataset:              # the scenario dataset (same as +experiment=scenarios: shared cache)
     count: 160
     duration_s: 20.0
-  levels: 4             # paper: k = 4
-  labeller: sparsebev   # paper: SparseBEV is the unified detector
   split: train
   level: 1
   model: bevfusion_e

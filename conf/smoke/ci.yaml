@@ -3,6 +3,10 @@
 # ci_sizes.<experiment key> is merged over that experiment's settings at start-up; every
 # experiment must have an entry here (a missing one is a config error, so CI covers it).
 smoke: true
+levels:                 # 2 levels, as the CI tuning; 2 draws per scenario
+  count: 2
+  draws: 2
+  workers: 1            # two small draws: a process pool costs more than it saves
 ci_sizes:
   energy_budget:        # a 40 s cycle instead of 700 s
     cycle:
@@ -27,13 +31,11 @@ ci_sizes:
       scenarios: {count: 8, duration_s: 4.0}
       images_per_scenario: 4
       tile_hw: [32, 32]
-      levels: 2         # as the CI tuning: the end-to-end loop maps levels to its dictionary
     epochs: 1
     batch_size: 16
     latency_runs: 3
   tune:                 # 8 clips of 4 s, 2 levels (the sweeper's own CI sizes: hydra.sweeper.ci)
     dataset: {count: 8, duration_s: 4.0}
-    levels: 2
   decision:             # 10 routes of 8 s, 600 steps of training, 2 test routes
     env:
       routes: {count: 10, duration_s: 8.0}

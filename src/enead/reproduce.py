@@ -58,9 +58,12 @@ class Stage:
 
 
 DICTIONARY = "tuning/dictionary.yaml"
+# the one difficulty-level artefact (enead.perception.levels): every later stage reads it
+LEVELS = ("levels.file", "scenarios/levels.json")
 FRAMEWORKS = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
 REQUIREMENTS = tuple(f"A{i}" for i in range(1, 9))
 _END_TO_END_INPUTS = (
+    LEVELS,
     ("end_to_end.env.perception.dictionary", DICTIONARY),
     ("end_to_end.policies.enead", "decision/enead/policy.pt"),
     ("end_to_end.policies.rpdqn", "decision/rpdqn/policy.pt"),
@@ -73,7 +76,12 @@ STAGES = (
     Stage("scenarios", "scenarios", "SUMO traffic world: the scenario dataset"),
     Stage("calibrate", "calibrate", "detector emulators against published figures"),
     Stage("predictor", "predictor", "trajectory predictor for the 'prediction' knob"),
-    Stage("classifier", "classifier", "scenario-difficulty classifier (Swin-T, MC dropout)"),
+    Stage(
+        "classifier",
+        "classifier",
+        "scenario-difficulty classifier (Swin-T, MC dropout)",
+        inputs=(LEVELS,),
+    ),
     Stage(
         "tuning",
         "tune",
@@ -84,6 +92,7 @@ STAGES = (
         # exhaustive one whatever the order (batch 1 left one core idle for ~10 minutes);
         # the clips exist already (scenarios stage), so no generating pool in the workers
         overrides=("hydra/launcher=local", "hydra.sweeper.batch_size=2", "tune.workers=0"),
+        inputs=(LEVELS,),
     ),
     Stage(
         "decision",
@@ -91,7 +100,7 @@ STAGES = (
         "robust decision: EneAD's and RP-DQN's policies, trained side by side",
         recipe="decision_policies",
         jobs=("enead", "rpdqn"),
-        inputs=(("decision.env.perception.dictionary", DICTIONARY),),
+        inputs=(LEVELS, ("decision.env.perception.dictionary", DICTIONARY)),
     ),
     Stage(
         "end_to_end",
@@ -120,6 +129,7 @@ EXTENDED = (
         "the classifier table: Swin-T against ViT, MobileNetV2 and ResNet-50",
         recipe="classifier_encoders",
         marker="classifier_encoders.md",
+        inputs=(LEVELS,),
     ),
     Stage(
         "tuning_study",
@@ -136,7 +146,7 @@ EXTENDED = (
         "the RL table: EneAD, P-DQN, RP-DQN, P-DDPG and the rule driver over three seeds",
         recipe="decision_agents",
         marker="decision_agents.md",
-        inputs=(("decision.env.perception.dictionary", DICTIONARY),),
+        inputs=(LEVELS, ("decision.env.perception.dictionary", DICTIONARY)),
     ),
 )
 

@@ -3,12 +3,11 @@
 1. Images: ``images_per_scenario`` frames of each scenario, evenly spaced, rendered as the
    stitched surround view (enead.classifier.render) and degraded by the scenario's weather and
    light at its severity (enead.classifier.corruption).
-2. The unified detector (``labeller``, SparseBEV's emulator by default) runs on each scenario;
-   its vehicle NDS over all the scenario's frames scores it. Detections come from the same
-   cache as configuration evaluation, so the labels and the tuner see the same detector runs.
-3. Scenarios sorted by NDS, best first, are cut into ``levels`` equal groups: level 1 is the
-   easiest, ``levels`` the hardest. All images of a scenario share its level, and the
-   scenario dataset's 4:1 train/test split is by scenario.
+2. Levels: every scenario takes its kind's difficulty level from the one levels artefact
+   (enead.perception.levels: the unified detector's expected NDS over scenes of the same
+   condition, severity and density band, cut once from the training scenarios). All images
+   of a scenario share its level, and the scenario dataset's 4:1 train/test split is by
+   scenario.
 
 Layout under ``<cache_dir>/classifier_images/<dataset key>/``: ``images/<scenario key>/
 <frame>.png`` and ``manifest.json`` (written last, atomically). A manifest names every image
@@ -33,13 +32,7 @@ from typing import Any
 import numpy as np
 
 from enead.config.schemas import VehicleEnergyParams, spec
-from enead.perception.difficulty import (
-    assign_levels,
-    labeller_fingerprint,
-    level_reliability,
-    rerun_levels,
-    scenario_nds,
-)
+from enead.perception.levels import LevelSettings, levels_for
 from enead.perception.zoo import PerceptionConfig
 from enead.utils.run import stream_seed, write_json_atomic
 from enead.world.config import WorldConfig
@@ -64,15 +57,7 @@ class ImageSetSettings:
     tile_hw: list[int] = spec(
         [24, 32], help="height and width of each of the six camera tiles", unit="px"
     )
-    levels: int = spec(4, help="difficulty levels k (equal groups by NDS)", min=2, max=64)
-    labeller: str = spec("sparsebev", help="the unified detector whose NDS sorts the scenarios")
     workers: int = spec(2, help="processes rendering images (and generating clips)", min=0)
-    label_reruns: int = spec(
-        8,
-        help="independent reruns of the labeller that measure how reproducible the levels are"
-        " (0 = skip); they change no label",
-        min=0,
-    )
 
     def __post_init__(self) -> None:
         if len(self.tile_hw) != 2 or min(self.tile_hw) < 8:
@@ -212,49 +197,19 @@ def _valid_images(folder: Path, scenario: dict[str, Any]) -> bool:
     return True
 
 
-def _label_reliability(
-    records: list[ScenarioRecord],
-    levels: list[int],
-    zoo: PerceptionConfig,
-    settings: ImageSetSettings,
-    seed: int,
-    step_s: float,
-    cache_dir: Path,
-) -> dict[str, Any] | None:
-    """How reproducible the levels are (enead.perception.difficulty.level_reliability): the
-    labeller rerun with other emulator seeds on the same scenes, over all scenarios and over
-    the test split (comparable with the classifier's test accuracy). The emulator's random
-    draw is not in the images, so no classifier can beat ``ceiling_accuracy``."""
-    if not settings.label_reruns:
-        return None
-    runs = rerun_levels(
-        records,
-        zoo,
-        settings.labeller,
-        settings.levels,
-        seed,
-        step_s,
-        settings.label_reruns,
-        cache_dir,
-    )
-    test = [i for i, r in enumerate(records) if r.spec.split == "test"]
-    result = {"all": level_reliability(levels, runs, settings.levels)}
-    if test:
-        result["test"] = level_reliability(
-            [levels[i] for i in test], [[run[i] for i in test] for run in runs], settings.levels
-        )
-    return result
-
-
 def build_image_dataset(
     world: WorldConfig,
     energy: VehicleEnergyParams,
     zoo: PerceptionConfig,
     settings: ImageSetSettings,
+    level_settings: LevelSettings,
     seed: int,
     cache_dir: str | Path,
 ) -> tuple[ImageManifest, dict[str, Any]]:
-    """Build (or verify and reuse) the labelled images; returns the manifest and statistics."""
+    """Build (or verify and reuse) the images, labelled by the run's levels artefact
+    (``level_settings.file``, or cut from this dataset: enead.perception.levels.levels_for);
+    returns the manifest and statistics. The images do not depend on the levels: new levels
+    rewrite the manifest and reuse every image."""
     from tqdm.auto import tqdm
 
     cache_dir = Path(cache_dir)
@@ -262,12 +217,12 @@ def build_image_dataset(
         world, settings.scenarios, seed, energy, cache_dir, workers=settings.workers
     )
     records = list(dataset)
+    levels = levels_for(
+        records, zoo, level_settings, seed, world.step_s, cache_dir, "the classifier's images"
+    )
     key_payload = {
         "scenarios": [r.sha256 for r in records],
-        "labeller": labeller_fingerprint(zoo, settings.labeller),
-        "settings": {
-            k: v for k, v in asdict(settings).items() if k not in ("workers", "label_reruns")
-        },
+        "settings": {k: v for k, v in asdict(settings).items() if k != "workers"},
         "image_version": IMAGE_VERSION,
         "seed": seed,
     }
@@ -281,21 +236,19 @@ def build_image_dataset(
         except ImageDataError as error:
             log.warning("%s; rebuilding it", error)
 
-    scores = scenario_nds(records, zoo, settings.labeller, cache_dir, seed, world.step_s)
-    empty = [r.spec.index for r, s in zip(records, scores, strict=True) if s["vehicle_nds"] is None]
-    if empty:
-        log.warning(
-            "scenarios %s have no vehicle within range: left out (nothing to detect)", empty
-        )
-        kept = [
-            (r, s) for r, s in zip(records, scores, strict=True) if s["vehicle_nds"] is not None
-        ]
-        records, scores = [r for r, _ in kept], [s for _, s in kept]
-    levels = assign_levels([s["vehicle_nds"] for s in scores], settings.levels)
-    reliability = _label_reliability(records, levels, zoo, settings, seed, world.step_s, cache_dir)
+    expected = {s["key"]: s["nds_expected"] for s in levels.data.get("scenarios", [])}
+    scores = [
+        {
+            "vehicle_nds_expected": expected.get(r.path.stem),
+            "duration_s": r.frames * world.step_s,
+            "distance_km": float(np.sum(r.load().ego_speed_mps) * world.step_s) / 1000.0,
+        }
+        for r in records
+    ]
+    level_of = [levels.level_of(r.spec) for r in records]
     tile_hw = (int(settings.tile_hw[0]), int(settings.tile_hw[1]))
     scenarios, todo = {}, []
-    for record, score, level in zip(records, scores, levels, strict=True):
+    for record, score, level in zip(records, scores, level_of, strict=True):
         scenario_key = record.path.stem
         entry = {
             "key": scenario_key,
@@ -351,20 +304,21 @@ def build_image_dataset(
         {
             "format_version": MANIFEST_FORMAT,
             "kind": MANIFEST_KIND,
-            "levels": settings.levels,
+            "levels": levels.count,
             "image_hw": [2 * tile_hw[0], 3 * tile_hw[1]],
-            "labeller": settings.labeller,
+            "labeller": levels.data["labeller"],
+            "levels_file": str(levels.path),
             "emulated": True,  # images rendered from SUMO and labels from a detector emulator
             "scenarios": ordered,
         },
     )
     stats = {
         "scenarios": len(records),
-        "left_out_no_vehicle": len(empty),
         "rendered": len(todo),
         "reused": len(records) - len(todo),
         "images": sum(len(s["images"]) for s in ordered),
-        "label_reliability": reliability,
+        "kind_fallbacks": sum(not levels.known(r.spec) for r in records),
+        "levels": levels.summary(),
     }
     log.info(
         "image dataset: %d scenarios (%d reused, %d rendered) -> %s",

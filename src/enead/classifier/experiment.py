@@ -296,7 +296,6 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         torch.set_num_threads(settings.threads)
     log.info("torch CPU threads: %d", torch.get_num_threads())
     stats: dict[str, Any] = {}
-    reliability = None  # real images come with their labels: nothing to rerun
     if settings.manifest:
         manifest = ImageManifest.load(settings.manifest)
     else:
@@ -305,10 +304,10 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
             context.shared["energy"],
             context.shared["perception"],
             settings.data,
+            context.shared["levels"],
             context.seed,
             context.cfg.paths.cache_dir,
         )
-        reliability = stats.pop("label_reliability")
     encoder = settings.encoder
     if context.smoke:  # a tiny variant of the same architecture
         encoder = EncoderSettings(
@@ -372,7 +371,6 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         },
         "reference": {
             "condition_oracle_accuracy": condition_oracle_accuracy(manifest),
-            "label_reliability": reliability,
         },
         "flops_per_image": flops["total"],
         "flops": flops,

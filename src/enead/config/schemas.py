@@ -132,6 +132,7 @@ SHARED_SCHEMAS: dict[str, type | str] = {
     "accuracy": AccuracyRequirements,
     "world": "enead.world.config:WorldConfig",
     "perception": "enead.perception.zoo:PerceptionConfig",
+    "levels": "enead.perception.levels:LevelSettings",
 }
 
 

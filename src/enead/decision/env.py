@@ -66,7 +66,6 @@ PERCEPTION_MODES = ("emulated", "ground_truth")
 
 
 ASSIGNMENTS = ("level", "predicted", "draw")
-LEVEL_CUTS = ("routes", "dataset")
 _A6 = [  # EneAD's answers at A6 = 0.74 for levels 1-4, from the full tuning sweep (docs/tuning.md)
     {"model": "bevfusion_e", "skip": 9, "interpolation": "linear"},
     {"model": "bevfusion_e", "skip": 3, "interpolation": "linear"},
@@ -97,21 +96,12 @@ class PerceptionSettings:
     requirement: float = spec(
         0.74, help="the accuracy requirement read from `dictionary` (A6)", min=0.0, max=1.0
     )
-    labeller: str = spec(
-        "sparsebev", help="the unified detector whose NDS ranks the routes into levels"
-    )
-    level_cuts: str = spec(
-        "routes",
-        help="where a route's true level comes from: `routes` = the route set cut into k "
-        "equal groups by NDS, `dataset` = the NDS boundaries of the scenario dataset "
-        "(`dataset`, the classifier's and the tuner's levels)",
-        choices=list(LEVEL_CUTS),
-    )
     dataset: ScenarioSetSettings = spec(
-        ScenarioSetSettings(count=160, duration_s=20.0),
-        help="level_cuts `dataset`: the scenario dataset (as +experiment=scenarios builds it)",
+        ScenarioSetSettings(),
+        help="the scenario dataset the difficulty levels are cut from when levels.file is "
+        "null (as +experiment=scenarios builds it; cached)",
     )
-    dataset_seed: int = spec(0, help="level_cuts `dataset`: the seed it was built with", min=0)
+    dataset_seed: int = spec(0, help="the seed that dataset was built with", min=0)
     configurations: list[dict[str, Any]] = spec(
         _A6[:3],
         help="assignment `draw`: each episode draws one of these (test routes cycle through them)",
@@ -241,6 +231,7 @@ class DrivingEnv(gym.Env):
         cache_dir: str | Path | None = None,
         predictor=None,
         level_source=None,
+        levels=None,
     ) -> None:
         from enead.config import validate_node
 
@@ -251,9 +242,10 @@ class DrivingEnv(gym.Env):
         if None in (world, energy, zoo, device, cache_dir):  # gym.make(...) with defaults
             from enead.config import compose_groups
 
-            cfg, shared = compose_groups("world", "energy", "perception", "device")
+            cfg, shared = compose_groups("world", "energy", "perception", "device", "levels")
             world, energy = world or shared["world"], energy or shared["energy"]
             zoo, device = zoo or shared["perception"], device or shared["device"]
+            levels = levels or shared["levels"]
             cache_dir = cache_dir or cfg.paths.cache_dir
         self.settings, self.split = settings, split
         self.world, self.energy, self.zoo, self.device = world, energy, zoo, device
@@ -278,31 +270,23 @@ class DrivingEnv(gym.Env):
         # every framework's in-loop NDS splits by true level
         self.route_level: dict[int, int] = {}
         self.level_configurations: list[Configuration] = []  # levels 1..k
-        self.cut_points: list[float] | None = None  # level_cuts `dataset`: NDS boundaries
         if perception.mode == "emulated" and (
             perception.assignment in ("level", "predicted") or perception.score_nds
         ):
-            from enead.perception.difficulty import route_levels
-
             by_level = perception.by_level
             if perception.dictionary:
                 from enead.tuning.dictionary import configurations_by_level
 
                 by_level = configurations_by_level(perception.dictionary, perception.requirement)
             self.level_configurations = [Configuration.from_knobs(dict(c), zoo) for c in by_level]
-            if perception.level_cuts == "dataset":
-                self.cut_points = self._dataset_cut_points(len(by_level), Path(cache_dir))
-            levels = route_levels(
-                all_routes,
-                world,
-                energy,
-                zoo,
-                perception.labeller,
-                len(by_level),
-                cache_dir,
-                settings.route_seed,
-                self.cut_points,
-            )
+            self.levels = self._levels(levels, Path(cache_dir))
+            if self.levels.count != len(by_level):
+                raise ValueError(
+                    f"the levels ({self.levels.path}) have {self.levels.count} difficulty levels "
+                    f"but the configuration dictionary has {len(by_level)}: tune with the same "
+                    "levels the env reads"
+                )
+            levels = [self.levels.level_of(route) for route in all_routes]
             self.route_level = {r.index: level for r, level in zip(all_routes, levels, strict=True)}
             source_levels = getattr(level_source, "levels", None)
             if self.level_source is not None and source_levels not in (None, len(by_level)):
@@ -352,24 +336,34 @@ class DrivingEnv(gym.Env):
         self._next_route = 0
         self.last_episode: dict[str, Any] | None = None
 
-    def _dataset_cut_points(self, levels: int, cache_dir: Path) -> list[float]:
-        """The scenario dataset's NDS boundaries between its levels (built or reused)."""
-        from enead.perception.difficulty import dataset_cut_points
+    def _levels(self, levels, cache_dir: Path):
+        """The route levels' source: an injected Levels artefact, else the level settings'
+        (given, or the composed `levels` group): their file, else the packaged default
+        artefact when the settings are the defaults', else the levels cut from the
+        perception's scenario dataset (built or reused, cached)."""
+        from enead.perception.levels import Levels, default_levels, levels_for
         from enead.world.dataset import build_dataset
 
-        perception = self.settings.perception
-        dataset, _ = build_dataset(
-            self.world, perception.dataset, perception.dataset_seed, self.energy, cache_dir
-        )
-        return dataset_cut_points(
-            list(dataset),
-            self.zoo,
-            perception.labeller,
-            levels,
-            cache_dir,
-            perception.dataset_seed,
-            self.world.step_s,
-        )
+        if isinstance(levels, Levels):
+            return levels
+        if levels is None:
+            from enead.config import compose_groups
+
+            levels = compose_groups("levels")[1]["levels"]
+        packaged = default_levels(levels, self.zoo)
+        if packaged is not None:
+            return packaged
+        records = []
+        if not levels.file:
+            perception = self.settings.perception
+            records = list(
+                build_dataset(
+                    self.world, perception.dataset, perception.dataset_seed, self.energy,
+                    cache_dir,
+                )[0]
+            )  # fmt: skip
+        seed = self.settings.perception.dataset_seed
+        return levels_for(records, self.zoo, levels, seed, self.world.step_s, cache_dir, "the env")
 
     # -- episode ----------------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -73,6 +73,7 @@ def _make_env(
         device=shared["device"],
         cache_dir=cache_dir,
         level_source=level_source,
+        levels=shared.get("levels"),
     )
 
 
@@ -85,7 +86,9 @@ class EnvFactory:
 
     def __init__(self, settings: EnvSettings, context: RunContext) -> None:
         self.settings = settings
-        self.shared = {k: context.shared[k] for k in ("world", "energy", "perception", "device")}
+        self.shared = {
+            k: context.shared[k] for k in ("world", "energy", "perception", "device", "levels")
+        }
         self.cache_dir = str(context.cfg.paths.cache_dir)
         self.seed = context.seed
 
@@ -236,7 +239,7 @@ def evaluate(
     arguments = (
         env_settings,
         "test",
-        {k: context.shared[k] for k in ("world", "energy", "perception", "device")},
+        {k: context.shared[k] for k in ("world", "energy", "perception", "device", "levels")},
         context.cfg.paths.cache_dir,
         make_level_source,
     )

@@ -110,25 +110,34 @@ def _policy(settings: Settings, context: RunContext):
 
 
 def in_loop_accuracy(episodes: list[dict[str, Any]]) -> dict[str, Any] | None:
-    """Classifications in the loop whose level equals the route's true level (levels of the
-    route set, enead.perception.difficulty.route_levels); None without a classifier."""
-    total = right = 0
-    per_level: dict[str, list[int]] = {}
+    """Classifications in the loop whose level equals the route's true level (its kind's, from
+    the levels artefact: enead.perception.levels), overall and per true level, with the
+    configuration switches per km and the safe rate (predicted level >= true level); None
+    without a classifier."""
+    total = right = safe = 0
+    per_level: dict[str, list[float]] = {}  # right, safe, classifications, switches, km
     for episode in episodes:
         truth = episode.get("level")
+        cell = per_level.setdefault(str(truth), [0, 0, 0, 0, 0.0])
+        cell[3] += episode.get("switches", 0)
+        cell[4] += episode.get("distance_km", 0.0)
         for level, count in episode.get("predictions", {}).items():
-            total += count
-            hit = int(level) == truth
-            right += count * hit
-            cell = per_level.setdefault(str(truth), [0, 0])
+            hit, above = int(level) == truth, int(level) >= (truth or 0)
+            total, right, safe = total + count, right + count * hit, safe + count * above
             cell[0] += count * hit
-            cell[1] += count
+            cell[1] += count * above
+            cell[2] += count
     if not total:
         return None
     return {
         "classifications": total,
         "accuracy": right / total,
-        "per_true_level": {k: v[0] / v[1] for k, v in sorted(per_level.items())},
+        "safe_rate": safe / total,
+        "per_true_level": {k: v[0] / v[2] for k, v in sorted(per_level.items()) if v[2]},
+        "safe_rate_per_true_level": {k: v[1] / v[2] for k, v in sorted(per_level.items()) if v[2]},
+        "switches_per_km_per_true_level": {
+            k: v[3] / v[4] for k, v in sorted(per_level.items()) if v[4] > 0
+        },
     }
 
 
@@ -159,6 +168,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             settings.classifier.rate_hz,
             context.shared["world"].road.lane_width_m,
             context.seed,
+            settings.classifier.vote_window,
         )
     acting = _policy(settings, context)
     started = time.perf_counter()

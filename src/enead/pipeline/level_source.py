@@ -37,12 +37,26 @@ class ClassifierLoopSettings:
         exclusive_min=0.0,
         max=20.0,
     )
+    vote_window: int = spec(
+        5,
+        help="the level returned is the most frequent of the last this many MC-dropout "
+        "decisions of the route (ties: the harder level); 1 = each decision as it is",
+        min=1,
+        max=100,
+    )
 
 
 class ClassifierLevelSource:
     """``reset(route)``, ``due(time_s)``, ``classify(frame) -> level`` (1 = easiest), ``flops``."""
 
-    def __init__(self, checkpoint: str | Path, rate_hz: float, lane_width_m: float, seed: int):
+    def __init__(
+        self,
+        checkpoint: str | Path,
+        rate_hz: float,
+        lane_width_m: float,
+        seed: int,
+        vote_window: int = 1,
+    ):
         from enead.classifier.experiment import flops_per_image
         from enead.classifier.model import DifficultyClassifier
 
@@ -60,6 +74,8 @@ class ClassifierLevelSource:
         self.flops_per_classification = flops_per_image(self.model, (height, width))["total"]
         self.period_s = 1.0 / rate_hz
         self.lane_width_m, self.seed = lane_width_m, seed
+        self.vote_window = vote_window
+        self.decisions: list[int] = []  # this route's MC-dropout decisions, 1..k
         self.route = self.renderer = None
         self.flops, self.count, self._next_s = 0.0, 0, -math.inf
 
@@ -69,6 +85,7 @@ class ClassifierLevelSource:
         self.route = route
         self.renderer = SurroundRenderer(RoadGeometry(route.lanes, self.lane_width_m), self.tile_hw)
         self.flops, self.count, self._next_s = 0.0, 0, -math.inf
+        self.decisions = []
 
     def due(self, time_s: float) -> bool:
         return time_s >= self._next_s - 1e-9
@@ -93,7 +110,15 @@ class ClassifierLevelSource:
         self.flops += self.flops_per_classification
         self.count += 1
         self._next_s = float(frame.time_s[0]) + self.period_s
-        return int(decision.level[0]) + 1
+        self.decisions.append(int(decision.level[0]) + 1)
+        return vote(self.decisions[-self.vote_window :])
+
+
+def vote(decisions: list[int]) -> int:
+    """The most frequent level of ``decisions``; ties go to the harder (higher) level, as an
+    uncertain classification does."""
+    counts = np.bincount(decisions)
+    return int(np.flatnonzero(counts == counts.max())[-1])
 
 
 @dataclass
@@ -104,6 +129,9 @@ class ClassifierSourceFactory:
     rate_hz: float
     lane_width_m: float
     seed: int
+    vote_window: int = 1
 
     def __call__(self) -> ClassifierLevelSource:
-        return ClassifierLevelSource(self.checkpoint, self.rate_hz, self.lane_width_m, self.seed)
+        return ClassifierLevelSource(
+            self.checkpoint, self.rate_hz, self.lane_width_m, self.seed, self.vote_window
+        )

@@ -154,6 +154,8 @@ def summarise(root: Path) -> dict[str, Any]:
         "oracle_gap": gap,
         "requirements": requirements,
         "in_loop_classifier": loop,
+        # the one levels artefact every stage read (scenarios stage): definition, retest
+        "levels": (_load(root / "scenarios" / "metrics.json") or {}).get("levels"),
         "perception_nds_per_true_level": per_level,
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "targets": _targets(frameworks, reduction, dr_increase, gap),
@@ -577,6 +579,21 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
             f"{loop.get('classifications', 0)} classifications equal to the route's true level.",
             "",
         ]
+        if loop.get("per_true_level"):
+            switches = loop.get("switches_per_km_per_true_level", {})
+            safe = loop.get("safe_rate_per_true_level", {})
+            lines += _table(
+                ["true level", "in-loop accuracy", "safe (predicted >= true)", "switches / km"],
+                [
+                    [
+                        lv,
+                        _cell(acc, ".3f"),
+                        _cell(safe.get(lv), ".3f"),
+                        _cell(switches.get(lv), ".2f"),
+                    ]
+                    for lv, acc in loop["per_true_level"].items()
+                ],
+            ) + [""]
 
 
 def _per_level_section(lines, summary, jobs) -> None:

@@ -4,8 +4,9 @@
 space (model x frames skipped x interpolation), one tuning instance per level, and writes the
 configuration dictionary (levels x accuracy requirements A1..A8) into the sweep dir. A single
 run (without ``-m``) evaluates the configuration given by ``tune.model``, ``tune.skip`` and
-``tune.interpolation`` on level ``tune.level``. Levels are the unified detector's NDS levels
-(enead.perception.difficulty); tuning uses the training scenarios. Every figure is emulated.
+``tune.interpolation`` on level ``tune.level``. Levels come from the one levels artefact
+(config group ``levels``, enead.perception.levels): a scenario is on its kind's level; tuning
+uses the training scenarios. Every figure is emulated.
 """
 
 from __future__ import annotations
@@ -26,8 +27,6 @@ CONFIG_KEY = "tune"
 @dataclass
 class Settings:
     dataset: ScenarioSetSettings = spec(ScenarioSetSettings(), help="the scenario dataset")
-    levels: int = spec(4, help="difficulty levels k", min=2, max=64)
-    labeller: str = spec("sparsebev", help="the unified detector whose NDS sets the levels")
     split: str = spec("train", help="scenarios tuned on", choices=["train", "test"])
     level: int = spec(1, help="the difficulty level evaluated (1 = easiest)", min=1)
     model: str = spec("bevfusion_e", help="knob: perception model (a zoo name)")
@@ -50,11 +49,11 @@ def estimated_flops_per_s(params: dict[str, Any], config: Any) -> float:
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     from enead.perception.configuration import Configuration, ConfigurationEvaluator
-    from enead.perception.difficulty import scenario_levels
     from enead.world.dataset import build_dataset
 
-    if settings.level > settings.levels:
-        raise ValueError(f"tune.level = {settings.level}: levels are 1..{settings.levels}")
+    levels_count = context.shared["levels"].count
+    if settings.level > levels_count:
+        raise ValueError(f"tune.level = {settings.level}: levels are 1..{levels_count}")
     world, zoo = context.shared["world"], context.shared["perception"]
     cache_dir = context.cfg.paths.cache_dir
     dataset, _ = build_dataset(
@@ -65,17 +64,8 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         cache_dir,
         workers=settings.workers,
     )
-    records = list(dataset)
-    levels = scenario_levels(
-        records, zoo, settings.labeller, settings.levels, cache_dir, context.seed, world.step_s
-    )
-    chosen = [
-        r
-        for r, level in zip(records, levels, strict=True)
-        if level == settings.level and r.spec.split == settings.split
-    ]
-    if not chosen:
-        raise ValueError(f"level {settings.level} has no {settings.split} scenarios")
+    levels = run_levels(context, list(dataset))
+    chosen = level_scenarios(list(dataset), levels, settings.level, settings.split)
     knobs = context.shared["knobs"].knobs
     configuration = Configuration.from_knobs(
         {"model": settings.model, "skip": settings.skip, "interpolation": settings.interpolation},
@@ -93,4 +83,36 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         result.vehicle_nds,
         result.flops_per_s / 1e9,
     )
-    return {"emulated": True, "level": settings.level, "scenarios": len(chosen), **result.summary()}
+    return {
+        "emulated": True,
+        "level": settings.level,
+        "scenarios": len(chosen),
+        "levels": levels.summary(),
+        **result.summary(),
+    }
+
+
+def run_levels(context: RunContext, records):
+    """The run's levels artefact (``levels.file``, or cut from ``records``, cached)."""
+    from enead.perception.levels import levels_for
+
+    return levels_for(
+        records,
+        context.shared["perception"],
+        context.shared["levels"],
+        context.seed,
+        context.shared["world"].step_s,
+        context.cfg.paths.cache_dir,
+        "+experiment=tune",
+    )
+
+
+def level_scenarios(records, levels, level: int, split: str) -> list:
+    """The ``split`` scenarios on difficulty level ``level`` (a tuning instance's scenarios)."""
+    chosen = [r for r in records if r.spec.split == split and levels.level_of(r.spec) == level]
+    if not chosen:
+        raise ValueError(
+            f"level {level} has no {split} scenarios in this dataset of {len(records)} "
+            f"(levels from {levels.path})"
+        )
+    return chosen

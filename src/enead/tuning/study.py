@@ -57,8 +57,8 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
     from enead.config import compose_groups
     from enead.config.validate import validate_node
     from enead.perception.configuration import Configuration, ConfigurationEvaluator
-    from enead.perception.difficulty import scenario_levels
-    from enead.tuning.experiment import Settings
+    from enead.perception.levels import levels_for
+    from enead.tuning.experiment import Settings, level_scenarios
     from enead.utils.run import write_json_atomic
     from enead.world.dataset import build_dataset
 
@@ -69,6 +69,7 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
         "device",
         "knobs",
         "accuracy",
+        "levels",
         overrides=["+experiment=tune", *overrides],
     )
     settings = validate_node(cfg.tune, Settings, "tune")
@@ -77,20 +78,20 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
         groups["world"], settings.dataset, cfg.seed, groups["energy"], cache_dir, workers=workers
     )
     records = list(dataset)
-    levels = scenario_levels(
+    levels = levels_for(
         records,
         groups["perception"],
-        settings.labeller,
-        settings.levels,
-        cache_dir,
+        groups["levels"],
         cfg.seed,
         groups["world"].step_s,
+        cache_dir,
+        "the tuning study",
     )
     knobs = dict(groups["knobs"].knobs)
     space = DiscreteSpace.of(knobs)
     configurations = space.configurations()
     draws = cfg.seed + redraw
-    identity = [[r.sha256 for r in records], levels, knobs, cfg.seed, overrides]
+    identity = [[r.sha256 for r in records], levels.data["kind_levels"], knobs, cfg.seed, overrides]
     if redraw:  # the run's own draws keep the key they always had
         identity.append({"redraw": redraw})
     key = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
@@ -98,12 +99,8 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
     if path.is_file():
         return json.loads(path.read_text())
     table: dict[str, Any] = {"knobs": knobs, "levels": {}}
-    for level in range(1, settings.levels + 1):
-        chosen = [
-            r
-            for r, lv in zip(records, levels, strict=True)
-            if lv == level and r.spec.split == settings.split
-        ]
+    for level in range(1, levels.count + 1):
+        chosen = level_scenarios(records, levels, level, settings.split)
         evaluator = ConfigurationEvaluator(
             groups["perception"],
             groups["device"],

@@ -112,6 +112,9 @@ def write_json_atomic(path: Path, data: Any) -> None:
         handle.write("\n")
         handle.flush()
         os.fsync(handle.fileno())
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(handle.name, 0o666 & ~umask)  # as open() would create it (tempfile: 0600)
     os.replace(handle.name, path)
 
 

@@ -4,6 +4,9 @@
 the missing clips in worker processes (libsumo holds one simulation per process) with a
 progress bar, verifies the cached ones, and reports counts per condition x severity x
 density band, the densities measured around the ego, boxes per frame and generation speed.
+It then cuts the difficulty levels once (config group ``levels``, enead.perception.levels)
+and writes them to ``levels.json`` in the run directory: the one artefact every later
+stage reads (``levels.file``).
 """
 
 from __future__ import annotations
@@ -153,9 +156,39 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             ),
         },
     }
+    metrics["levels"] = _write_levels(context, list(dataset))
     if settings.plot:
         _plot(context.output_dir / "scenarios.png", per_band)
     return metrics
+
+
+def _write_levels(context: RunContext, records) -> dict[str, Any]:
+    """Cut the levels from this dataset (or read ``levels.file``) into <run>/levels.json."""
+    from enead.perception.levels import Levels, levels_for
+    from enead.utils.run import write_json_atomic
+
+    world = context.shared["world"]
+    levels = levels_for(
+        records,
+        context.shared["perception"],
+        context.shared["levels"],
+        context.seed,
+        world.step_s,
+        context.cfg.paths.cache_dir,
+        "+experiment=scenarios",
+    )
+    target = context.output_dir / "levels.json"
+    write_json_atomic(target, levels.data)
+    written = Levels.load(target)
+    for row in written.data["per_level"]:
+        log.info(
+            "level %d: %d scenarios, expected NDS %s (emulated), kinds %s",
+            row["level"],
+            row["scenarios"],
+            "n/a" if row["nds_mean"] is None else f"{row['nds_mean']:.3f}",
+            ", ".join(row["kinds"]),
+        )
+    return written.summary()
 
 
 def _plot(path, per_band) -> None:

@@ -59,7 +59,7 @@ class ScenarioSpec:
 class ScenarioSetSettings:
     """How many clips of which kinds a dataset holds."""
 
-    count: int = spec(160, help="number of scenarios", min=1, max=100000)
+    count: int = spec(640, help="number of scenarios", min=1, max=100000)
     duration_s: float = spec(
         20.0, help="clip length T (20 Hz frames)", unit="s", exclusive_min=0.0, max=3600.0
     )
