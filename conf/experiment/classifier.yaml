@@ -14,9 +14,9 @@ sweep_metrics: [test.accuracy, ene_q_kwh_per_100km]
 classifier:
   data:
     scenarios:            # the scenario dataset (same as +experiment=scenarios: shared cache)
-      count: 640
+      count: 640        # the scenarios stage's dataset: its levels.json labels them
       duration_s: 20.0
-    images_per_scenario: 16
+    images_per_scenario: 8    # 640 scenarios x 8 = 5,120 images: 8 epochs fit the 20 minutes
     tile_hw: [24, 32]     # six 24 x 32 camera tiles -> a 48 x 96 stitched image
     workers: 2
   manifest: null
