@@ -239,3 +239,28 @@ def test_the_band_figure_has_a_visible_panel_for_every_metric(tmp_path):
     titles = _bar_charts(tmp_path / "bands.png", frameworks)
     assert titles == [header for key, header, _ in COLUMNS if key != "episodes"]
     assert (tmp_path / "bands.png").stat().st_size > 10_000
+
+
+def test_the_levels_section_shows_each_level_with_its_interval_and_tuned_requirements(tmp_path):
+    import json
+
+    from enead.report import end_to_end
+
+    (tmp_path / "scenarios").mkdir()
+    levels = {
+        "labeller": "sparsebev", "draws": 8, "group_by": ["condition", "severity"],
+        "cut": "gaps", "retest_agreement": 0.96,
+        "per_level": [
+            {"level": 1, "kinds": ["clear/0", "rain/1"], "scenarios": 30, "nds_mean": 0.55,
+             "nds_ci95": [0.54, 0.56]},
+            {"level": 2, "kinds": ["fog/3"], "scenarios": 10, "nds_mean": 0.3, "nds_ci95": None},
+        ],
+    }  # fmt: skip
+    (tmp_path / "scenarios" / "metrics.json").write_text(json.dumps({"levels": levels}))
+    lines: list[str] = []
+    end_to_end._levels_section(lines, tmp_path)
+    text = "\n".join(lines)
+    assert "0.960 of the scenarios keep their level" in text
+    assert "| 1 | clear/0, rain/1 | 30 | 0.550 [0.540, 0.560] | - |" in text
+    assert "| 2 | fog/3 | 10 | 0.300 [-, -] | - |" in text  # no tuning stage: no count
+    assert end_to_end.summarise(tmp_path)["levels"] == levels

@@ -49,3 +49,24 @@ def test_bad_dictionaries_are_named(tmp_path):
     (tmp_path / "d.yaml").write_text("just text")
     with pytest.raises(ValueError, match="not a tuning dictionary"):
         configurations_by_level(tmp_path / "d.yaml", 0.74)
+
+
+def test_requirements_met_per_level_by_hand(tmp_path):
+    import json
+
+    from enead.tuning.dictionary import requirements_met
+
+    def instance(level, values):
+        history = [{"status": "ok", "values": {"flops": 1.0, "nds": v}} for v in values]
+        history.append({"status": "failed", "values": {"flops": 1.0, "nds": 0.99}})
+        return {"overrides": [f"tune.level={level}"], "history": history,
+                "dictionary": {"0.5": {}, "0.6": {}, "0.7": {}}}  # fmt: skip
+
+    path = tmp_path / "optimization_results.json"
+    results = {"objectives": {"flops": "minimize", "nds": "maximize"},
+               "instances": [instance(2, [0.55, 0.61]), instance(1, [0.4, 0.72])]}  # fmt: skip
+    path.write_text(json.dumps(results))
+    assert requirements_met(path) == {
+        1: {"met": [0.5, 0.6, 0.7], "of": 3, "best": 0.72},
+        2: {"met": [0.5, 0.6], "of": 3, "best": 0.61},  # a failed job measures nothing
+    }

@@ -365,6 +365,10 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         "test": {
             "accuracy": float((decision.level == truth).float().mean()),
             "accuracy_argmax": float((decision.raw_level == truth).float().mean()),
+            # safe: a level at or above the true one (a costlier configuration, never a
+            # cheaper one than the scene needs)
+            "safe_rate": float((decision.level >= truth).float().mean()),
+            "safe_rate_argmax": float((decision.raw_level >= truth).float().mean()),
             "scenario_accuracy": scenario_accuracy(decision, truth, data.test_scenarios),
             "confusion_matrix": matrix,
             "uncertainty": uncertainty_analysis(decision, truth),

@@ -5,17 +5,18 @@ A level is a property of the scene, measured from the detector's outputs:
 1. Every scenario is scored by the labeller's *expected* vehicle NDS: the mean over ``draws``
    (R) independent emulator draws on its frames (a real detector is deterministic on a given
    image; one emulator draw is not).
-2. A scenario's *kind* is what a camera sees of it (``group_by``: condition, severity and
-   density band by default). A kind's difficulty is the mean expected NDS of its training
-   scenarios: the labeller's NDS over scenes of that kind.
+2. A scenario's *kind* is what a camera sees of it (``group_by``: condition and severity by
+   default; the density band is an option). A kind's difficulty is the mean expected NDS of
+   its training scenarios: the labeller's NDS over scenes of that kind.
 3. The kinds, sorted by that NDS (best first), are cut once, from the training scenarios,
-   into ``count`` (k) levels (``cut``): level 1 the easiest. Every scenario, test ones and
-   driving routes included, takes its kind's level.
+   into ``count`` (k) levels (``cut``: at the widest NDS gaps by default): level 1 the
+   easiest. Every scenario, test ones and driving routes included, takes its kind's level.
 
 The scenarios stage writes the artefact; the classifier's labels, the tuning instances, the
 driving env's route levels, the Oracle and the in-loop accuracy all read it
 (:meth:`Levels.load`, or :func:`levels_for` which builds it once into the cache when no file is
-given). Nothing else computes levels. ``docs/classifier.md`` ("Difficulty levels") measures why
+given; a driving env given nothing reads the packaged default, :data:`DEFAULT_FILE`).
+Nothing else computes levels. ``docs/classifier.md`` ("Difficulty levels") measures why
 this definition and not single draws (the retest figures are in the artefact).
 """
 
@@ -147,7 +148,7 @@ class Levels:
 
     def summary(self) -> dict[str, Any]:
         """What metrics.json of a consumer records about its levels."""
-        keys = ("labeller", "levels", "draws", "group_by", "cut", "per_level")
+        keys = ("labeller", "levels", "draws", "group_by", "cut", "min_share", "per_level")
         return {k: self.data.get(k) for k in keys} | {
             "file": str(self.path) if self.path else None,
             "sha256": hashlib.sha256(self.path.read_bytes()).hexdigest() if self.path else None,

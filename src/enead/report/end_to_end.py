@@ -158,6 +158,7 @@ def summarise(root: Path) -> dict[str, Any]:
         "levels": (_load(root / "scenarios" / "metrics.json") or {}).get("levels"),
         "perception_nds_per_true_level": per_level,
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
+        "requirements_met_per_level": _requirements_met(root),
         "targets": _targets(frameworks, reduction, dr_increase, gap),
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
     }
@@ -268,6 +269,14 @@ def _dictionary_at_requirement(root: Path, enead: dict[str, Any] | None) -> dict
         return {}
     requirement = enead["perception"]["requirement"]
     return {str(k): v for k, v in tuned_answers(results, requirement).items()}
+
+
+def _requirements_met(root: Path) -> dict[str, Any]:
+    """{level: {met, of, best}}: how many of the requirements each tuned level can meet."""
+    from enead.tuning.dictionary import requirements_met
+
+    results = root / "tuning" / "optimization_results.json"
+    return {str(k): v for k, v in requirements_met(results).items()} if results.is_file() else {}
 
 
 def _framework_rank(name: str) -> tuple[int, str]:
@@ -593,7 +602,7 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
                     ]
                     for lv, acc in loop["per_true_level"].items()
                 ],
-            ) + [""]
+            )
 
 
 def _per_level_section(lines, summary, jobs) -> None:
@@ -889,6 +898,7 @@ def _requirements_section(lines, summary, figures, tables) -> None:
 def _classifier_section(lines, root, figures) -> None:
     metrics = _load(root / "classifier" / "metrics.json")
     lines += ["## Scenario-difficulty classifier", ""]
+    _levels_section(lines, root)
     if not metrics:
         lines += ["The classifier stage has no results in this run.", ""]
         return
@@ -930,6 +940,35 @@ def _classifier_section(lines, root, figures) -> None:
             "classifier.png",
             "Confusion matrix of the test images, one image per level",
         )
+
+
+def _levels_section(lines, root) -> None:
+    """The one levels artefact of the run (scenarios stage): each level's kinds and NDS with
+    its interval, how many requirements its tuning meets, and the retest agreement."""
+    levels = (_load(root / "scenarios" / "metrics.json") or {}).get("levels")
+    if not levels:
+        return
+    met = _requirements_met(root)
+    lines += [
+        f"Difficulty levels (`scenarios/levels.json`, emulated): {levels['labeller']}'s "
+        f"expected vehicle NDS over {levels['draws']} draws, by kind "
+        f"({'/'.join(levels['group_by'])}), cut `{levels['cut']}`; cut again from other "
+        f"draws on the same scenes, {_cell(levels.get('retest_agreement'), '.3f')} of the "
+        "scenarios keep their level.",
+        "",
+    ]
+    rows = []
+    for row in levels["per_level"]:
+        ci = row.get("nds_ci95") or [None, None]
+        tuned = met.get(str(row["level"]))
+        rows.append([
+            str(row["level"]), ", ".join(row["kinds"]), str(row["scenarios"]),
+            f"{_cell(row['nds_mean'], '.3f')} [{_cell(ci[0], '.3f')}, {_cell(ci[1], '.3f')}]",
+            f"{len(tuned['met'])} of {tuned['of']}" if tuned else "-",
+        ])  # fmt: skip
+    lines += _table(
+        ["level", "kinds", "scenarios", "NDS [95 % interval]", "requirements met (tuning)"], rows
+    )
 
 
 def _tuning_section(lines, root, figures, tables) -> None:

@@ -90,6 +90,26 @@ def tuned_answers(results: str | Path, requirement: float) -> dict[int, dict[str
     return dict(sorted(answers.items()))
 
 
+def requirements_met(results: str | Path) -> dict[int, dict[str, Any]]:
+    """{level: {"met": [thresholds], "best": value}}: per level, the accuracy requirements of
+    the dictionary that some configuration the sweep evaluated meets on the level's
+    scenarios (the others answer with the fallback), and the best accuracy it measured."""
+    path = Path(results)
+    data = _results(path)
+    accuracy = list(data["objectives"])[-1]
+    met = {}
+    for number, instance in enumerate(data["instances"]):
+        values = [h["values"][accuracy] for h in instance["history"] if h.get("status") == "ok"]
+        best = max(values) if values else None
+        thresholds = sorted(float(t) for t in instance["dictionary"])
+        met[_level(path, number, instance)] = {
+            "met": [t for t in thresholds if best is not None and best >= t],
+            "of": len(thresholds),
+            "best": best,
+        }
+    return dict(sorted(met.items()))
+
+
 def _results(path: Path) -> dict[str, Any]:
     """A finished sweep's optimization results, checked for what re-reading them needs."""
     import json
