@@ -194,3 +194,28 @@ def test_parallel_evaluation_equals_sequential(shared, records, tmp_path):
     assert [r.summary() for r in parallel] == [r.summary() for r in sequential]
     with pytest.raises(ValueError, match="give the evaluator a cache_dir"):
         ConfigurationEvaluator(zoo, DeviceProfile(), records).evaluate_many(configurations, 2)
+
+
+@pytest.mark.sumo
+def test_a_truncated_cached_detection_file_is_recomputed(tmp_path):
+    """A cache file cut short by a crash (a truncated npz is a zipfile.BadZipFile, not an
+    OSError) is detected, recomputed and rewritten: the same boxes, no crash."""
+    from enead.config import compose_groups
+    from enead.perception.configuration import DetectionCache
+    from enead.world.dataset import build_dataset
+    from enead.world.scenario import ScenarioSetSettings
+
+    _, shared = compose_groups("world", "energy", "perception")
+    dataset, _ = build_dataset(
+        shared["world"], ScenarioSetSettings(count=1, duration_s=3.0), 0, shared["energy"],
+        tmp_path,
+    )  # fmt: skip
+    (record,) = list(dataset)
+    model = shared["perception"].model("sparsebev")
+    first = DetectionCache(tmp_path, 0).get(model, record, record.load())
+    (path,) = (tmp_path / "detections").glob("*.npz")
+    path.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    again = DetectionCache(tmp_path, 0).get(model, record, record.load())
+    assert np.array_equal(again.translation, first.translation)
+    with np.load(path) as data:  # rewritten whole
+        assert np.array_equal(data["translation"], first.translation)

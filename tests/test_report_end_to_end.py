@@ -264,3 +264,13 @@ def test_the_levels_section_shows_each_level_with_its_interval_and_tuned_require
     assert "| 1 | clear/0, rain/1 | 30 | 0.550 [0.540, 0.560] | - |" in text
     assert "| 2 | fog/3 | 10 | 0.300 [-, -] | - |" in text  # no tuning stage: no count
     assert end_to_end.summarise(tmp_path)["levels"] == levels
+
+
+def test_the_report_command_refuses_a_folder_without_stages(tmp_path):
+    from enead.report.__main__ import main
+
+    with pytest.raises(SystemExit, match="holds no stage of a reproduction"):
+        main([str(tmp_path)])
+    assert not (tmp_path / "report.md").exists()  # nothing written
+    with pytest.raises(SystemExit, match="is not a folder"):
+        main([str(tmp_path / "missing")])

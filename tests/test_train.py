@@ -136,6 +136,20 @@ def test_json_is_written_whole_with_nan_as_null(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
 
 
+def test_json_gets_the_mode_any_other_output_gets(tmp_path):
+    """metrics.json and summary.json were 0600 (a temporary file's mode) beside 0644 outputs."""
+    import os
+
+    previous = os.umask(0o022)
+    try:
+        write_json_atomic(tmp_path / "m.json", {})
+        (tmp_path / "plain.txt").write_text("")
+    finally:
+        os.umask(previous)
+    mode = (tmp_path / "m.json").stat().st_mode & 0o777
+    assert mode == (tmp_path / "plain.txt").stat().st_mode & 0o777 == 0o644
+
+
 def test_sweep_metric_lookup_names_what_is_missing():
     with pytest.raises(KeyError, match="'loads.x.dr' is not in metrics.json.*available there"):
         lookup_metric({"loads": {"a": {"dr": 1.0}}}, "loads.x.dr")

@@ -15,8 +15,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import tempfile
+import zipfile
 from collections import OrderedDict
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -33,6 +35,8 @@ from enead.perception.zoo import PerceptionConfig, PerceptionModel
 from enead.utils.run import stream_seed
 from enead.world.clip import Clip
 from enead.world.dataset import ScenarioRecord
+
+log = logging.getLogger(__name__)
 
 KNOWN_KNOBS = ("model", "skip", "interpolation")
 INTERPOLATIONS = ("linear", "prediction")
@@ -157,8 +161,10 @@ class DetectionCache:
                         boxes = Boxes(*(data[f] for f in BOX_FIELDS))
                     self._remember(key, boxes)
                     return boxes
-                except (OSError, ValueError, KeyError):
-                    path.unlink(missing_ok=True)  # unreadable: recompute and rewrite
+                except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError):
+                    # unreadable (a truncated npz is a BadZipFile): recompute and rewrite
+                    log.warning("cached detections %s are unreadable: recomputing them", path)
+                    path.unlink(missing_ok=True)
         rng = np.random.default_rng(stream_seed(self.seed, "detector", model.name, record.sha256))
         boxes = emulate(clip, spec.condition, spec.severity, model.emulator, rng)
         self.emulations += 1

@@ -18,6 +18,12 @@ def main(argv: list[str] | None = None) -> int:
     root = Path(args.run)
     if not root.is_dir():
         raise SystemExit(f"{root} is not a folder; expected reports/<run>/ of make reproduce")
+    stage_folders = [p for p in root.iterdir() if (p / "stage.json").is_file()]
+    if not stage_folders:
+        raise SystemExit(
+            f"{root} holds no stage of a reproduction (no <stage>/stage.json): expected "
+            "reports/<run>/ of make reproduce; nothing written"
+        )
     stages_path = root / "stages.json"
     stages = json.loads(stages_path.read_text()) if stages_path.is_file() else None
     write_report(root, stages)
