@@ -25,7 +25,7 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
         f"+experiment={name}",
         "+smoke=ci",
         f"hydra.run.dir={tmp_path}",
-        timeout=120,
+        timeout=600,  # a hang guard, not a speed check (CI machines may be loaded)
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())

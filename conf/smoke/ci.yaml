@@ -39,6 +39,11 @@ ci_sizes:
   decision:             # 10 routes of 8 s, 600 steps of training, 2 test routes
     env:
       routes: {count: 10, duration_s: 8.0}
+      perception:         # the CI's 2 levels: cut from 8 short clips, two configurations
+        dataset: {count: 8, duration_s: 4.0}
+        by_level:
+          - {model: bevfusion_e, skip: 9, interpolation: linear}
+          - {model: bevfusion_e, skip: 0, interpolation: linear}
     training:
       total_frames: 600
       frames_per_batch: 50
