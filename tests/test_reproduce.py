@@ -168,6 +168,8 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
         "--smoke",
         "--seeds",
         "2",
+        "--levels",
+        str(tmp_path / "scenarios" / "levels.json"),
         "--out",
         study_folder,
     ]

@@ -139,6 +139,7 @@ EXTENDED = (
         module_args=("--seeds", "10"),
         smoke_args=("--smoke", "--seeds", "2"),
         marker="summary.md",
+        inputs=(("levels", LEVELS[1]),),  # a module's input: --levels <file>
     ),
     Stage(
         "agents",
@@ -189,7 +190,8 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
         path = folder.parent / relative
         if not path.is_file():
             raise SystemExit(f"stage {stage.name} needs {path} (written by an earlier stage)")
-        overrides.append(f"{config_key}={path}")
+        if not stage.module:
+            overrides.append(f"{config_key}={path}")
         inputs[relative] = _file_hash(path)
     key = {
         "overrides": overrides,
@@ -214,8 +216,9 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     folder.mkdir(parents=True, exist_ok=True)
     record.write_text(json.dumps(key) + "\n")  # first: an interrupted run then resumes
     start = time.perf_counter()
-    if stage.module:
-        command = [sys.executable, "-m", *key["module"], "--out", str(folder)]
+    if stage.module:  # its inputs as options: --<key> <path>
+        options = [a for k, r in stage.inputs for a in (f"--{k}", str(folder.parent / r))]
+        command = [sys.executable, "-m", *key["module"], *options, "--out", str(folder)]
     elif stage.recipe:  # the recipe names the experiment; ours must agree
         command = sweep.command(stage.recipe, [*overrides[1:], f"hydra.sweep.dir={folder}"])
         if f"+experiment={stage.experiment}" not in command:

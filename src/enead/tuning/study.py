@@ -281,6 +281,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", default="outputs/tuning_study")
     parser.add_argument("--smoke", action="store_true", help="CI sizes (+smoke=ci)")
     parser.add_argument(
+        "--levels",
+        default=None,
+        help="a levels.json (+experiment=scenarios; make reproduce passes its own); default: "
+        "the levels cut from the tuning dataset",
+    )
+    parser.add_argument(
         "--thresholds",
         type=_thresholds,
         default=None,
@@ -303,11 +309,15 @@ def main(argv: list[str] | None = None) -> int:
     smoke = [
         "tune.dataset.count=8",
         "tune.dataset.duration_s=4.0",
-        "tune.levels=2",
+        "levels.count=2",
+        "levels.draws=2",
+        "levels.workers=1",
         "knobs.knobs.interpolation=[linear]",
         "knobs.knobs.skip=[0,1,2,3]",
     ]
     overrides = smoke if args.smoke else []
+    if args.levels:
+        overrides = [*overrides, f"levels.file={args.levels}"]
     table = build_table(overrides, args.workers)
     redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
     space = DiscreteSpace.of(table["knobs"])
