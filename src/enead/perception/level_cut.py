@@ -175,6 +175,13 @@ def _mean_over_draws(draws: np.ndarray) -> np.ndarray:
         return np.nanmean(draws, axis=0)
 
 
+def _std_over_draws(draws: np.ndarray) -> np.ndarray:
+    """Each scenario's NDS std from draw to draw (NaN where no draw scored it)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: NaN, as meant
+        return np.nanstd(draws, axis=0)
+
+
 def stream_seed_of(seed: int, stream: str, index: int) -> int:
     from enead.utils.run import stream_seed
 
@@ -184,10 +191,7 @@ def stream_seed_of(seed: int, stream: str, index: int) -> int:
 def cut_kinds(specs, nds: np.ndarray, settings: LevelSettings) -> tuple[dict[str, int], dict]:
     """kind -> level from the training scenarios' expected NDS (NaN: nothing to detect, left
     out), and each kind's mean NDS and training-scenario count."""
-    kinds: dict[str, list[float]] = {}
-    for scenario, value in zip(specs, nds, strict=True):
-        if scenario.split == "train" and np.isfinite(value):
-            kinds.setdefault(kind_of(scenario, settings.group_by), []).append(float(value))
+    kinds = _train_groups(specs, nds, settings.group_by)
     if len(kinds) < settings.count:
         raise ValueError(
             f"the training scenarios hold {len(kinds)} kinds ({'/'.join(settings.group_by)}): "
@@ -207,6 +211,15 @@ def cut_kinds(specs, nds: np.ndarray, settings: LevelSettings) -> tuple[dict[str
     return table, stats
 
 
+def _train_groups(specs, nds: np.ndarray, group_by) -> dict[str, list[float]]:
+    """kind (by ``group_by``) -> the expected NDS of its training scenarios that have one."""
+    groups: dict[str, list[float]] = {}
+    for scenario, value in zip(specs, nds, strict=True):
+        if scenario.split == "train" and np.isfinite(value):
+            groups.setdefault(kind_of(scenario, group_by), []).append(float(value))
+    return groups
+
+
 def cut_points(table: dict[str, int], stats: dict[str, dict]) -> list[float]:
     """NDS boundaries between the levels (k - 1, descending): midway between the last kind of
     a level and the first of the next, by their mean NDS."""
@@ -220,10 +233,7 @@ def _coarse_levels(specs, nds, group_by, cuts) -> dict[str, dict[str, int]]:
     mean NDS falls in: the fallback for a kind no training scenario had."""
     result: dict[str, dict[str, int]] = {}
     for depth in range(len(group_by) - 1, 0, -1):
-        groups: dict[str, list[float]] = {}
-        for scenario, value in zip(specs, nds, strict=True):
-            if scenario.split == "train" and np.isfinite(value):
-                groups.setdefault(kind_of(scenario, group_by[:depth]), []).append(float(value))
+        groups = _train_groups(specs, nds, group_by[:depth])
         result[str(depth)] = {
             k: 1 + sum(float(np.mean(v)) < c for c in cuts) for k, v in sorted(groups.items())
         }
@@ -364,6 +374,6 @@ def _retest(
         "expected_nds_scenario_agreement": float(
             (mean_first[scored] == mean_second[scored]).mean()
         ),
-        "draw_std_nds": float(np.nanmean(np.nanstd(draws, axis=0))),
+        "draw_std_nds": float(np.nanmean(_std_over_draws(draws))),
         "scenario_std_nds": float(np.nanstd(_mean_over_draws(draws))),
     }
