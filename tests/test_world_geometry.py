@@ -9,6 +9,8 @@ import pytest
 
 from enead.world.geometry import box_corners, occlusion, to_ego_frame
 
+from . import reference_numpy
+
 CAR = (4.6, 1.95, 1.72)  # l, w, h
 BUS = (11.2, 2.94, 3.47)
 SENSOR = 1.84
@@ -16,10 +18,10 @@ SENSOR = 1.84
 
 def scene(*boxes):
     """boxes: (x, y, yaw, (l, w, h)) -> occlusion of each, sensor at the origin."""
-    centre = np.array([[[x, y] for x, y, _, _ in boxes]])
-    yaw = np.array([[b[2] for b in boxes]])
-    size = np.array([[b[3] for b in boxes]], dtype=float)
-    return occlusion(centre, yaw, size, np.ones((1, len(boxes)), bool), SENSOR, 64)[0]
+    centre = np.array([[x, y] for x, y, _, _ in boxes])
+    yaw = np.array([b[2] for b in boxes])
+    size = np.array([b[3] for b in boxes], dtype=float)
+    return occlusion(np.array([0, len(boxes)]), centre, yaw, size, SENSOR, 64)
 
 
 def test_nothing_in_between_means_fully_visible():
@@ -48,11 +50,41 @@ def test_partial_overlap_hides_part_of_the_silhouette():
     assert hidden[1] == pytest.approx((18.48 - 13.92) / (19.85 - 13.92), abs=0.05)
 
 
-def test_padding_is_ignored():
-    centre = np.array([[[10.0, 0.0], [20.0, 0.0]]])
-    size = np.array([[CAR, CAR]], dtype=float)
-    valid = np.array([[False, True]])
-    assert occlusion(centre, np.zeros((1, 2)), size, valid, SENSOR).tolist() == [[0.0, 0.0]]
+def test_only_boxes_of_the_same_frame_hide_each_other():
+    centre = np.array([[10.0, 0.0], [20.0, 0.0], [10.0, 0.0], [20.0, 0.0]])
+    size = np.array([BUS, CAR, BUS, CAR], dtype=float)
+    one_frame = occlusion(np.array([0, 4]), centre, np.zeros(4), size, SENSOR)
+    assert one_frame[1] == one_frame[3] == 1.0
+    apart = occlusion(np.array([0, 1, 2, 3, 4]), centre, np.zeros(4), size, SENSOR)
+    assert apart.tolist() == [0.0, 0.0, 0.0, 0.0]
+
+
+def test_compiled_loops_give_the_numpy_formulation_they_replaced():
+    """The occlusion sweep and the ego-frame transform (compiled) against the numpy code
+    they replaced (tests/reference_numpy.py), on random frames of up to 30 boxes."""
+    from enead.world.config import SensorConfig
+
+    sensor, rng = SensorConfig(), np.random.default_rng(1)
+    for _ in range(200):
+        counts = rng.integers(0, 30, rng.integers(1, 5))
+        n = int(counts.sum())
+        centre = np.column_stack([rng.uniform(-60, 60, n), rng.uniform(-10, 10, n)])
+        yaw = rng.normal(0.0, 0.3, n)
+        size = np.column_stack(
+            [rng.uniform(4, 12, n), rng.uniform(1.8, 3, n), rng.uniform(1.4, 3.6, n)]
+        )
+        starts = np.concatenate([[0], np.cumsum(counts)])
+        frame_of = np.repeat(np.arange(len(counts)), counts)
+        compiled = occlusion(starts, centre, yaw, size, sensor.height_m, sensor.occlusion_rays)
+        expected = reference_numpy.clip_occlusion(frame_of, len(counts), centre, yaw, size, sensor)
+        np.testing.assert_allclose(compiled, expected if n else np.zeros(0), rtol=0, atol=1e-9)
+        ego_xy, heading = rng.normal(0, 100, 2), rng.uniform(-np.pi, np.pi)
+        speed, lateral = rng.uniform(0, 30, n), rng.normal(0, 0.3, n)
+        arguments = (ego_xy, heading, centre, yaw, size[:, 0], speed, lateral)
+        for ours, theirs in zip(
+            to_ego_frame(*arguments), reference_numpy.to_ego_frame(*arguments), strict=True
+        ):
+            np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-9)
 
 
 def test_ego_frame_of_a_vehicle_ahead_and_to_the_left():

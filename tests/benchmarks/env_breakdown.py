@@ -48,7 +48,7 @@ def main(steps: int = 1000, ground_truth: bool = False) -> None:
     for owner, name, label in (
         (env_module.DrivingEnv, "step", "env.step (all)"),
         (env_module, "snapshot", "snapshot"),
-        (clip, "_occlusion", "  occlusion"),
+        (clip, "occlusion", "  occlusion"),
         (emulator.StreamingEmulator, "step", "streaming emulator"),
         (tracking.ObjectTracker, "update", "tracker"),
         (env_module, "surroundings", "slots (perceived and true)"),

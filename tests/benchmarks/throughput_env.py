@@ -1,7 +1,7 @@
 """The environment the throughput target is measured on, and the random policy that drives it.
 
-Shared by the benchmark (test_bench_decision.py) and the two scripts that take its step
-apart (env_breakdown.py, compiled_occlusion_probe.py), so all three measure the same env:
+Shared by the benchmark (test_bench_decision.py), the script that takes its step
+apart (env_breakdown.py) and the speed-up check (env_speedup.py), so all measure the same env:
 `sumo` at medium density, traffic on 600-s routes, perception emulated with the detector
 on every frame (levels 3-4's configuration, the most perception work) or ground truth.
 """

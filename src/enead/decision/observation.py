@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -59,30 +60,48 @@ def surroundings(
     lane_width_m: float,
 ) -> Surroundings:
     """The six slots from boxes (ego frame: x forward, y left) of one frame."""
-    lateral = xy[:, 1] + ego_lateral_offset_m
-    lane = np.rint(lateral / lane_width_m).astype(int)
-    ahead = xy[:, 0] >= 0.0
-    gap = np.where(
-        ahead,
-        xy[:, 0] - length_m / 2.0 - ego_length_m / 2.0,
-        xy[:, 0] + length_m / 2.0 + ego_length_m / 2.0,
+    as_float = np.ascontiguousarray
+    return Surroundings(
+        *_slots(
+            as_float(xy[:, 0], dtype=np.float64),
+            as_float(xy[:, 1], dtype=np.float64),
+            as_float(length_m, dtype=np.float64),
+            as_float(velocity_x_mps, dtype=np.float64),
+            float(ego_speed_mps),
+            float(ego_length_m),
+            float(ego_lateral_offset_m),
+            float(lane_width_m),
+        )
     )
-    # slot of each box (lane +1/0/-1 x ahead/behind); the nearest along x wins its slot
-    slot = np.where(np.abs(lane) <= 1, (1 - lane) * 2 + (~ahead), len(SLOTS))
-    order = np.lexsort((np.abs(xy[:, 0]), slot))
-    slots_sorted, first = np.unique(slot[order], return_index=True)
-    index = np.full(len(SLOTS) + 1, -1)
-    index[slots_sorted] = order[first]
-    index = index[: len(SLOTS)]
-    present = index >= 0
-    gaps = np.where(SLOT_AHEAD, np.inf, -np.inf)
-    gaps[present] = gap[index[present]]
-    present = index >= 0
-    relative = np.zeros(len(SLOTS))
-    lateral_slot = np.asarray(SLOT_LANE, dtype=float) * lane_width_m
-    relative[present] = velocity_x_mps[index[present]] - ego_speed_mps
-    lateral_slot[present] = lateral[index[present]]
-    return Surroundings(index, gaps, relative, lateral_slot)
+
+
+@numba.njit(cache=True)
+def _slots(x, y, length, velocity_x, ego_speed, ego_length, ego_lateral_offset, lane_width):
+    """Each box's slot (lane +1 / 0 / -1 x ahead / behind); the nearest along x wins it
+    (the first box of a tie). A compiled loop: it runs twice a decision on a few boxes."""
+    index = np.full(6, -1)
+    for i in range(len(x)):
+        lane = np.rint((y[i] + ego_lateral_offset) / lane_width)
+        if abs(lane) > 1:
+            continue
+        slot = int((1 - lane) * 2) + (0 if x[i] >= 0.0 else 1)
+        if index[slot] < 0 or abs(x[i]) < abs(x[index[slot]]):
+            index[slot] = i
+    gap, relative, lateral = np.empty(6), np.zeros(6), np.empty(6)
+    for slot in range(6):
+        ahead = slot % 2 == 0
+        lateral[slot] = (1 - slot // 2) * lane_width
+        gap[slot] = np.inf if ahead else -np.inf
+        i = index[slot]
+        if i < 0:
+            continue
+        if ahead:  # bumper to bumper, + ahead, - behind
+            gap[slot] = x[i] - length[i] / 2.0 - ego_length / 2.0
+        else:
+            gap[slot] = x[i] + length[i] / 2.0 + ego_length / 2.0
+        relative[slot] = velocity_x[i] - ego_speed
+        lateral[slot] = y[i] + ego_lateral_offset
+    return index, gap, relative, lateral
 
 
 def observation_vector(

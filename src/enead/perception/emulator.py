@@ -33,12 +33,16 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter
 
 from enead.config.schemas import spec
+from enead.perception.error_model import error_constants, observe_rows
 from enead.perception.nds import ATTRIBUTES, VEHICLE_CLASSES, Boxes
 from enead.world.clip import Clip
 from enead.world.config import CONDITIONS
 
 MOVING_SPEED_MPS = 0.5  # nuScenes' vehicle.moving vs vehicle.stopped
+MOVING, STOPPED = ATTRIBUTES.index("vehicle.moving"), ATTRIBUTES.index("vehicle.stopped")
 NO_POINTS_OCCLUSION = 0.999  # fully hidden boxes have no LiDAR points: the devkit drops them
+GHOST_CLASS_SHARES = (0.8, 0.12, 0.08)  # car, truck, bus
+GHOST_CLASS_CDF = np.cumsum(GHOST_CLASS_SHARES) / np.cumsum(GHOST_CLASS_SHARES)[-1]
 CLASS_MEAN_WLH = {
     "car": (1.95, 4.61, 1.72),
     "truck": (2.46, 6.74, 2.73),
@@ -149,19 +153,17 @@ def ground_truth(clip: Clip) -> Boxes:
     keep = clip.box_occlusion < NO_POINTS_OCCLUSION
     frame = np.repeat(np.arange(clip.frames), np.diff(clip.frame_box_start))[keep]
     speed = np.hypot(clip.box_velocity[keep, 0], clip.box_velocity[keep, 1])
-    attribute = np.where(
-        speed > MOVING_SPEED_MPS,
-        ATTRIBUTES.index("vehicle.moving"),
-        ATTRIBUTES.index("vehicle.stopped"),
-    )
-    return Boxes(
-        frame,
-        clip.box_center[keep].astype(float),
-        clip.box_size_wlh[keep].astype(float),
-        clip.box_yaw_rad[keep].astype(float),
-        clip.box_velocity[keep].astype(float),
-        clip.box_class[keep].astype(int),
-        attribute,
+    # the clip's rows are in frame order and SUMO's values finite: Boxes' checks, which
+    # cost more than this function in the closed loop, have nothing to find
+    return Boxes.trusted(
+        frame=frame,
+        translation=clip.box_center[keep].astype(float),
+        size_wlh=clip.box_size_wlh[keep].astype(float),
+        yaw=clip.box_yaw_rad[keep].astype(float),
+        velocity=clip.box_velocity[keep].astype(float),
+        class_id=clip.box_class[keep].astype(int),
+        attribute=np.where(speed > MOVING_SPEED_MPS, MOVING, STOPPED),
+        score=np.full(len(frame), -1.0),
     )
 
 
@@ -176,12 +178,6 @@ def _ar1(rng: np.random.Generator, channels: int, tracks: int, frames: int, rho:
 
 def _sigmoid(x: NDArray) -> NDArray:
     return 1.0 / (1.0 + np.exp(-x))
-
-
-def _norm_cdf(x: NDArray) -> NDArray:
-    from scipy.special import ndtr
-
-    return ndtr(x)
 
 
 def emulate(
@@ -250,63 +246,45 @@ def _observe(
 ) -> tuple[Boxes, NDArray]:
     """The detections of ground-truth rows, given their draws; (true positives, detected).
 
-    The error model itself, shared by the whole-clip emulator and the streaming one.
+    The error model itself (a compiled loop, enead.perception.error_model), shared by the
+    whole-clip emulator and the streaming one.
     """
-    logit_offset, error_scale, _ = effect
-    d = params.detection
-    distance = np.hypot(gt.translation[:, 0], gt.translation[:, 1])
-    class_offset = np.array([d.class_logit.get(name, 0.0) for name in VEHICLE_CLASSES])
-    logit = (
-        d.base_logit
-        + d.distance_logit * distance / 50.0
-        + d.occlusion_logit * occlusion
-        + class_offset[gt.class_id]
-        + logit_offset
+    class_logit = np.array([params.detection.class_logit.get(c, 0.0) for c in VEHICLE_CLASSES])
+    detected, translation, size, yaw, velocity, attribute, score = observe_rows(
+        np.ascontiguousarray(gt.translation, dtype=np.float64),
+        np.ascontiguousarray(gt.size_wlh, dtype=np.float64),
+        np.ascontiguousarray(gt.yaw, dtype=np.float64),
+        np.ascontiguousarray(gt.velocity, dtype=np.float64),
+        np.ascontiguousarray(gt.class_id, dtype=np.int64),
+        np.ascontiguousarray(gt.attribute, dtype=np.int64),
+        np.ascontiguousarray(occlusion, dtype=np.float64),
+        class_logit,
+        error_constants(params, effect),
+        np.ascontiguousarray(draws.detect_latent, dtype=np.float64),
+        np.ascontiguousarray(draws.errors, dtype=np.float64),
+        np.ascontiguousarray(draws.score_noise, dtype=np.float64),
+        np.ascontiguousarray(draws.flip, dtype=np.float64),
+        np.ascontiguousarray(draws.wrong, dtype=np.float64),
+        MOVING,
+        STOPPED,
     )
-    detected = _norm_cdf(draws.detect_latent) < _sigmoid(logit)
-
-    e, errors = params.errors, draws.errors
-    radial_std = (e.translation_m + e.translation_per_m * distance) * error_scale
-    radial_dir = gt.translation[:, :2] / np.maximum(distance, 1e-6)[:, None]
-    tangent_dir = np.column_stack([-radial_dir[:, 1], radial_dir[:, 0]])
-    offset = (
-        radial_dir * (radial_std * errors[0])[:, None]
-        + tangent_dir * (e.lateral_ratio * radial_std * errors[1])[:, None]
-    )
-    translation = gt.translation.copy()
-    translation[:, :2] += offset
-    size = gt.size_wlh * np.exp(e.size_log_std * error_scale * errors[2:5].T)
-    # flips are drawn per frame: rare events, and drawn independently they average out
-    # (AR(1)-correlated flips would make mAOE depend on a handful of long flipped runs)
-    flip = draws.flip < e.yaw_flip_prob
-    yaw = gt.yaw + e.yaw_std_rad * error_scale * errors[6] + np.where(flip, np.pi, 0.0)
-    yaw = (yaw + np.pi) % (2 * np.pi) - np.pi
-    velocity = gt.velocity + e.velocity_std_mps * error_scale * errors[7:9].T
-    wrong = draws.wrong < e.attribute_error_prob
-    other = np.where(
-        gt.attribute == ATTRIBUTES.index("vehicle.moving"),
-        ATTRIBUTES.index("vehicle.stopped"),
-        ATTRIBUTES.index("vehicle.moving"),
-    )
-    attribute = np.where(wrong, other, gt.attribute)
-    s = params.scores
-    score = _sigmoid(s.tp_offset + s.tp_quality * logit + s.noise_std * draws.score_noise)
-    tp = Boxes(
-        gt.frame[detected],
-        translation[detected],
-        size[detected],
-        yaw[detected],
-        velocity[detected],
-        gt.class_id[detected],
-        attribute[detected],
-        score[detected],
+    tp = Boxes.trusted(
+        frame=gt.frame[detected],
+        translation=translation[detected],
+        size_wlh=size[detected],
+        yaw=yaw[detected],
+        velocity=velocity[detected],
+        class_id=gt.class_id[detected],
+        attribute=attribute[detected],
+        score=score[detected],
     )
     return tp, detected
 
 
 def _ghost_draws(rng: np.random.Generator, n: int, params: EmulatorParams) -> dict[str, NDArray]:
     """Class, place, size, heading, velocity, score logit and attribute of ``n`` new ghosts."""
-    class_id = rng.choice(len(VEHICLE_CLASSES), n, p=[0.8, 0.12, 0.08])
+    # rng.choice(3, n, p=GHOST_CLASS_SHARES), as numpy computes it, without its checks
+    class_id = np.searchsorted(GHOST_CLASS_CDF, rng.random(n), side="right")
     radius = 50.0 * np.sqrt(rng.random(n))
     angle = rng.uniform(-np.pi, np.pi, n)
     centre = np.column_stack([radius * np.cos(angle), radius * np.sin(angle)])
@@ -338,16 +316,19 @@ def _ghost_boxes(
     """Boxes of ghosts ``which`` at ``age`` frames after their birth, in frames ``frame``."""
     wlh = ghosts["wlh"][which]
     xy = ghosts["centre"][which] + ghosts["velocity"][which] * (age * step_s)[:, None]
-    return Boxes(
-        frame,
-        np.column_stack([xy, wlh[:, 2] / 2.0]),
-        wlh,
-        ghosts["yaw"][which],
-        ghosts["velocity"][which],
-        ghosts["class_id"][which],
-        ghosts["attribute"][which],
-        _sigmoid(ghosts["score_logit"][which] + 0.2 * rng.standard_normal(len(which))),
-    )
+    fields = {
+        "frame": frame,
+        "translation": np.column_stack([xy, wlh[:, 2] / 2.0]),
+        "size_wlh": wlh,
+        "yaw": ghosts["yaw"][which],
+        "velocity": ghosts["velocity"][which],
+        "class_id": ghosts["class_id"][which],
+        "attribute": ghosts["attribute"][which],
+        "score": _sigmoid(ghosts["score_logit"][which] + 0.2 * rng.standard_normal(len(which))),
+    }
+    if len(frame) > 1 and (frame[1:] < frame[:-1]).any():  # a whole clip's: sort by frame
+        return Boxes(**fields)
+    return Boxes.trusted(**fields)
 
 
 def _ghosts(

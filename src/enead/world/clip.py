@@ -231,12 +231,12 @@ def _assemble(
         distance[keep],
     )
     size_lwh = cat["size_lwh"][keep]
-    if with_occlusion:
-        hidden = _occlusion(frame_of, len(raw), centre, yaw, size_lwh, sensor)
-    else:
-        hidden = np.zeros(len(frame_of))
     starts = np.zeros(len(raw) + 1, dtype=np.int64)
     np.cumsum(np.bincount(frame_of, minlength=len(raw)), out=starts[1:])
+    if with_occlusion:
+        hidden = occlusion(starts, centre, yaw, size_lwh, sensor.height_m, sensor.occlusion_rays)
+    else:
+        hidden = np.zeros(len(frame_of))
     return Clip(
         time_s=ego[:, 0],
         ego_xy=ego_xy,
@@ -258,47 +258,3 @@ def _assemble(
         density_measured=density.astype(np.float32),
         ego_battery_wh=battery,
     )
-
-
-def _occlusion(
-    frame_of: NDArray,
-    frames: int,
-    centre: NDArray,
-    yaw: NDArray,
-    size_lwh: NDArray,
-    sensor,
-    chunk: int = 128,
-) -> NDArray:
-    """Occlusion of every box, padded per frame and computed in chunks of frames."""
-    counts = np.bincount(frame_of, minlength=frames)
-    if counts.sum() == 0:
-        return np.zeros(0)
-    if frames == 1:  # one frame needs no padding (the closed loop's snapshots)
-        valid = np.ones((1, len(frame_of)), dtype=bool)
-        return occlusion(
-            centre[None], yaw[None], size_lwh[None], valid, sensor.height_m, sensor.occlusion_rays
-        )[0]
-    width = int(counts.max())
-    order_in_frame = np.arange(len(frame_of)) - np.repeat(np.cumsum(counts) - counts, counts)
-    result = np.zeros(len(frame_of))
-    for first in range(0, frames, chunk):
-        rows = (frame_of >= first) & (frame_of < first + chunk)
-        if not rows.any():
-            continue
-        f, k = frame_of[rows] - first, order_in_frame[rows]
-        n = min(chunk, frames - first)
-        pad_centre = np.zeros((n, width, 2))
-        pad_yaw = np.zeros((n, width))
-        pad_size = np.ones((n, width, 3))
-        valid = np.zeros((n, width), dtype=bool)
-        pad_centre[f, k], pad_yaw[f, k], pad_size[f, k], valid[f, k] = (
-            centre[rows],
-            yaw[rows],
-            size_lwh[rows],
-            True,
-        )
-        shares = occlusion(
-            pad_centre, pad_yaw, pad_size, valid, sensor.height_m, sensor.occlusion_rays
-        )
-        result[rows] = shares[f, k]
-    return result

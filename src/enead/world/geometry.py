@@ -8,10 +8,17 @@ Occlusion is measured from the sensor origin (``height_m`` above the ego's centr
 lower part of the farther one up to the height where the sight line over the nearer box's
 roof passes at the farther box's distance. A box's occlusion is the hidden share of its
 silhouette (0 = fully visible, 1 = fully hidden).
+
+The per-box transform and the occlusion sweep run every frame of the closed loop on a few
+boxes, where numpy's per-call overhead is most of the cost; they are compiled loops (numba),
+checked against the numpy formulation they replaced (tests/reference_numpy.py) to 1e-9.
 """
 
 from __future__ import annotations
 
+import math
+
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -36,15 +43,39 @@ def to_ego_frame(
     behind along the heading. The velocity is the vehicle's own (not relative to the ego),
     expressed in the ego's axes, as in nuScenes' ego-frame boxes.
     """
-    direction = np.stack([np.cos(heading), np.sin(heading)], axis=-1)
-    normal = np.stack([-direction[..., 1], direction[..., 0]], axis=-1)
-    centre = front_xy - 0.5 * np.asarray(length)[:, None] * direction
-    velocity = np.asarray(speed)[:, None] * direction + np.asarray(lateral_speed)[:, None] * normal
-    return (
-        to_axes(centre - np.asarray(ego_xy), ego_heading),
-        wrap_angle(heading - ego_heading),
-        to_axes(velocity, ego_heading),
+    n = len(heading)
+    return _to_ego_frame(
+        np.broadcast_to(np.asarray(ego_xy, dtype=np.float64), (n, 2)),
+        np.broadcast_to(np.asarray(ego_heading, dtype=np.float64), (n,)),
+        np.asarray(front_xy, dtype=np.float64).reshape(n, 2),
+        np.asarray(heading, dtype=np.float64),
+        np.asarray(length, dtype=np.float64),
+        np.asarray(speed, dtype=np.float64),
+        np.asarray(lateral_speed, dtype=np.float64),
     )
+
+
+@numba.njit(cache=True)
+def _to_ego_frame(ego_xy, ego_heading, front_xy, heading, length, speed, lateral_speed):
+    n = len(heading)
+    centre, yaw, velocity = np.empty((n, 2)), np.empty(n), np.empty((n, 2))
+    for i in range(n):
+        cos, sin = math.cos(heading[i]), math.sin(heading[i])
+        half = 0.5 * length[i]
+        dx = front_xy[i, 0] - half * cos - ego_xy[i, 0]
+        dy = front_xy[i, 1] - half * sin - ego_xy[i, 1]
+        vx = speed[i] * cos + lateral_speed[i] * -sin
+        vy = speed[i] * sin + lateral_speed[i] * cos
+        ego_cos, ego_sin = math.cos(ego_heading[i]), math.sin(ego_heading[i])
+        centre[i, 0], centre[i, 1] = ego_cos * dx + ego_sin * dy, -ego_sin * dx + ego_cos * dy
+        velocity[i, 0], velocity[i, 1] = ego_cos * vx + ego_sin * vy, -ego_sin * vx + ego_cos * vy
+        yaw[i] = _wrap(heading[i] - ego_heading[i])
+    return centre, yaw, velocity
+
+
+@numba.njit(cache=True, inline="always")
+def _wrap(angle):
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def to_axes(v: NDArray, heading: NDArray | float) -> NDArray:
@@ -64,51 +95,91 @@ def box_corners(centre: NDArray, yaw: NDArray, length: NDArray, width: NDArray) 
     return centre[..., None, :] + np.stack([x, y], axis=-1)
 
 
+CORNER_SIGNS = np.array([[1.0, 1.0], [1.0, -1.0], [-1.0, -1.0], [-1.0, 1.0]])
+
+
 def occlusion(
+    frame_box_start: NDArray,
     centre: NDArray,
     yaw: NDArray,
     size_lwh: NDArray,
-    valid: NDArray,
     sensor_height_m: float,
     rays: int = 24,
 ) -> NDArray:
-    """Hidden share of each box, batched over frames.
+    """Hidden share of each box; boxes of frame f are rows ``frame_box_start[f]`` to
+    ``frame_box_start[f + 1]`` (the clip layout), and only boxes of one frame hide each other.
 
-    centre (F, B, 2), yaw (F, B), size_lwh (F, B, 3) and valid (F, B) hold up to B boxes per
-    frame (padding marked invalid); returns (F, B), 0 where invalid.
+    centre (B, 2), yaw (B,), size_lwh (B, 3) as (length, width, height); returns (B,).
     """
-    frames, boxes = valid.shape
-    if boxes == 0:
-        return np.zeros((frames, 0))
-    length, width, height = size_lwh[..., 0], size_lwh[..., 1], size_lwh[..., 2]
-    corners = box_corners(centre, yaw, length, width)  # (F, B, 4, 2)
-    bearing = np.arctan2(centre[..., 1], centre[..., 0])  # (F, B)
-    corner_bearing = np.arctan2(corners[..., 1], corners[..., 0])  # (F, B, 4)
-    near = np.linalg.norm(corners, axis=-1).min(axis=-1)  # nearest point of each box
-    distance = np.linalg.norm(centre, axis=-1)
-
-    # each target's rays, as bearings relative to the target's own centre bearing
-    relative = wrap_angle(corner_bearing - bearing[..., None])  # (F, B, 4)
-    low, high = relative.min(axis=-1), relative.max(axis=-1)
-    fractions = (np.arange(rays) + 0.5) / rays
-    ray_offset = low[..., None] + (high - low)[..., None] * fractions  # (F, B, R)
-
-    # every occluder's extent relative to every target's centre bearing: (F, target, occluder, 4)
-    occluder_relative = wrap_angle(corner_bearing[:, None, :, :] - bearing[:, :, None, None])
-    o_low, o_high = occluder_relative.min(axis=-1), occluder_relative.max(axis=-1)
-    spans_behind = (o_high - o_low) > np.pi  # extent wraps around: not in front of the target
-    covers = (ray_offset[:, :, :, None] >= o_low[:, :, None, :]) & (
-        ray_offset[:, :, :, None] <= o_high[:, :, None, :]
-    )  # (F, target, ray, occluder)
-
-    # the sight line over an occluder's roof, at the target's distance
-    shadow = sensor_height_m + (height[:, None, :] - sensor_height_m) * (
-        distance[:, :, None] / np.maximum(near[:, None, :], 1e-3)
+    return _occlusion(
+        np.asarray(frame_box_start, dtype=np.int64),
+        np.asarray(centre, dtype=np.float64).reshape(-1, 2),
+        np.asarray(yaw, dtype=np.float64),
+        np.asarray(size_lwh, dtype=np.float64).reshape(-1, 3),
+        float(sensor_height_m),
+        int(rays),
     )
-    hidden_height = np.clip(shadow / np.maximum(height[:, :, None], 1e-3), 0.0, 1.0)
-    in_front = (distance[:, None, :] < distance[:, :, None]) & ~spans_behind
-    pair = valid[:, :, None] & valid[:, None, :] & in_front
-    pair &= ~np.eye(boxes, dtype=bool)[None]
-    hidden = np.where(covers & pair[:, :, None, :], hidden_height[:, :, None, :], 0.0)
-    share = hidden.max(axis=-1).mean(axis=-1)  # worst occluder per ray, averaged over rays
-    return np.where(valid, share, 0.0)
+
+
+@numba.njit(cache=True)
+def _occlusion(frame_box_start, centre, yaw, size_lwh, sensor_height_m, rays):
+    share = np.zeros(len(yaw))
+    for f in range(len(frame_box_start) - 1):
+        first, stop = frame_box_start[f], frame_box_start[f + 1]
+        if stop > first:
+            share[first:stop] = _occlusion_one_frame(
+                centre[first:stop], yaw[first:stop], size_lwh[first:stop], sensor_height_m, rays
+            )
+    return share
+
+
+@numba.njit(cache=True)
+def _occlusion_one_frame(centre, yaw, size_lwh, sensor_height_m, rays):
+    """The 2.5-D ray sweep of the module docstring over one frame's boxes."""
+    n = len(yaw)
+    corner_bearing = np.empty((n, 4))
+    near, bearing, distance = np.empty(n), np.empty(n), np.empty(n)
+    for b in range(n):
+        cos, sin = math.cos(yaw[b]), math.sin(yaw[b])
+        bearing[b] = math.atan2(centre[b, 1], centre[b, 0])
+        distance[b] = math.sqrt(centre[b, 0] * centre[b, 0] + centre[b, 1] * centre[b, 1])
+        near[b] = np.inf
+        for k in range(4):
+            lx = CORNER_SIGNS[k, 0] * size_lwh[b, 0] / 2.0
+            ly = CORNER_SIGNS[k, 1] * size_lwh[b, 1] / 2.0
+            x = centre[b, 0] + (lx * cos - ly * sin)
+            y = centre[b, 1] + (lx * sin + ly * cos)
+            corner_bearing[b, k] = math.atan2(y, x)
+            near[b] = min(near[b], math.sqrt(x * x + y * y))
+    share = np.zeros(n)
+    for t in range(n):
+        # the target's rays, as bearings relative to its own centre bearing
+        low, high = _extent(corner_bearing[t], bearing[t])
+        total = 0.0
+        for ray in range(rays):
+            offset = low + (high - low) * ((ray + 0.5) / rays)
+            worst = 0.0  # the worst occluder of this ray
+            for o in range(n):
+                if o == t or not distance[o] < distance[t]:
+                    continue
+                o_low, o_high = _extent(corner_bearing[o], bearing[t])
+                if o_high - o_low > math.pi or offset < o_low or offset > o_high:
+                    continue  # wraps around (not in front of the target), or misses the ray
+                # the sight line over the occluder's roof, at the target's distance
+                shadow = sensor_height_m + (size_lwh[o, 2] - sensor_height_m) * (
+                    distance[t] / max(near[o], 1e-3)
+                )
+                worst = max(worst, min(max(shadow / max(size_lwh[t, 2], 1e-3), 0.0), 1.0))
+            total += worst
+        share[t] = total / rays
+    return share
+
+
+@numba.njit(cache=True, inline="always")
+def _extent(corner_bearing, bearing):
+    """(lowest, highest) corner bearing relative to ``bearing``."""
+    low, high = np.inf, -np.inf
+    for k in range(4):
+        relative = _wrap(corner_bearing[k] - bearing)
+        low, high = min(low, relative), max(high, relative)
+    return low, high

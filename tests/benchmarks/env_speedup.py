@@ -1,0 +1,83 @@
+"""The driving env's speed against an earlier version of the code, and that both drive alike.
+
+    .venv/bin/python tests/benchmarks/env_speedup.py BASELINE_TREE [steps]
+
+BASELINE_TREE is a checkout of the earlier code (``git worktree add /tmp/base <commit>``).
+Each tree drives the throughput benchmark's env (throughput_env.py: medium density, random
+policy) in its own process, in the three modes the benchmark measures, and records every
+step's observation and reward; the script prints steps/s of both, their ratio (the figure
+docs/performance.md records) and the largest difference between the two trajectories,
+which is 0 (or rounding, < 1e-9) when the new code computes what the old one did.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+MODES = (("emulated", 1.0), ("emulated", 0.0), ("ground_truth", 0.0))
+
+
+def record(mode: str, coast_s: float, steps: int, out: str) -> None:
+    """Drive ``steps`` steps (after 100 to warm up) and save the trajectory and the time."""
+    from throughput_env import throughput_env
+
+    env = throughput_env(mode, coast_s, tempfile.mkdtemp())
+    rng = np.random.default_rng(0)
+    shape = env.action_space["params"].shape
+    actions = [
+        {"lane": int(rng.integers(3)), "params": rng.uniform(-1, 1, shape).astype(np.float32)}
+        for _ in range(steps + 100)
+    ]
+    observations, rewards = [], []
+    start = 0.0
+    for i, action in enumerate(actions):
+        if i == 100:
+            start = time.perf_counter()
+        observation, reward, terminated, truncated, _ = env.step(action)
+        observations.append(observation["observation"])
+        rewards.append(reward)
+        if terminated or truncated:
+            env.reset(options={"route": 0})
+    seconds = time.perf_counter() - start
+    env.close()
+    np.savez(out, observation=np.array(observations), reward=np.array(rewards), seconds=seconds)
+
+
+def run_tree(tree: Path, mode: str, coast_s: float, steps: int, out: str) -> dict:
+    env = {**os.environ, "PYTHONPATH": f"{tree / 'src'}{os.pathsep}{tree / 'tests/benchmarks'}"}
+    command = [sys.executable, __file__, "--record", mode, str(coast_s), str(steps), out]
+    subprocess.run(command, env=env, check=True, cwd=tree)
+    with np.load(out) as data:
+        return {name: data[name] for name in data.files}
+
+
+def main(baseline: Path, steps: int) -> None:
+    current = HERE.parent.parent
+    with tempfile.TemporaryDirectory() as folder:
+        for mode, coast_s in MODES:
+            old = run_tree(baseline, mode, coast_s, steps, f"{folder}/old.npz")
+            new = run_tree(current, mode, coast_s, steps, f"{folder}/new.npz")
+            old_rate, new_rate = steps / float(old["seconds"]), steps / float(new["seconds"])
+            difference = max(
+                float(np.abs(old[k] - new[k]).max()) for k in ("observation", "reward")
+            )
+            print(
+                f"{mode:12s} coast {coast_s:.0f} s: baseline {old_rate:6.1f} steps/s, "
+                f"this tree {new_rate:6.1f} steps/s, ratio {new_rate / old_rate:4.2f}; "
+                f"largest trajectory difference {difference:.1e}"
+            )
+
+
+if __name__ == "__main__":
+    if sys.argv[1] == "--record":
+        record(sys.argv[2], float(sys.argv[3]), int(sys.argv[4]), sys.argv[5])
+    else:
+        main(Path(sys.argv[1]).resolve(), int(sys.argv[2]) if len(sys.argv) > 2 else 1000)
