@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from scipy.signal import lfilter
 
 from enead.config.schemas import spec
-from enead.perception.error_model import error_constants, observe_rows
+from enead.perception.error_model import continue_states, error_constants, observe_rows
 from enead.perception.nds import ATTRIBUTES, VEHICLE_CLASSES, Boxes
 from enead.world.clip import Clip
 from enead.world.config import CONDITIONS
@@ -151,7 +151,10 @@ class EmulatorParams:
 def ground_truth(clip: Clip) -> Boxes:
     """The clip's boxes as evaluation ground truth (fully hidden boxes left out)."""
     keep = clip.box_occlusion < NO_POINTS_OCCLUSION
-    frame = np.repeat(np.arange(clip.frames), np.diff(clip.frame_box_start))[keep]
+    if clip.frames == 1:  # the closed loop's snapshots
+        frame = np.zeros(np.count_nonzero(keep), dtype=np.int64)
+    else:
+        frame = np.repeat(np.arange(clip.frames), np.diff(clip.frame_box_start))[keep]
     speed = np.hypot(clip.box_velocity[keep, 0], clip.box_velocity[keep, 1])
     # the clip's rows are in frame order and SUMO's values finite: Boxes' checks, which
     # cost more than this function in the closed loop, have nothing to find
@@ -237,19 +240,27 @@ class _Draws:
     wrong: NDArray  # (n,) U(0, 1)
 
 
+def model_constants(params: EmulatorParams, effect: tuple) -> tuple[NDArray, NDArray]:
+    """(logit offset per class, the error model's constants) for one condition's effect."""
+    class_logit = np.array([params.detection.class_logit.get(c, 0.0) for c in VEHICLE_CLASSES])
+    return class_logit, error_constants(params, effect)
+
+
 def _observe(
     gt: Boxes,
     occlusion: NDArray,
     draws: _Draws,
     params: EmulatorParams,
     effect: tuple[float, float, float],
+    constants: tuple[NDArray, NDArray] | None = None,
 ) -> tuple[Boxes, NDArray]:
     """The detections of ground-truth rows, given their draws; (true positives, detected).
 
     The error model itself (a compiled loop, enead.perception.error_model), shared by the
-    whole-clip emulator and the streaming one.
+    whole-clip emulator and the streaming one; ``constants``: model_constants(params,
+    effect), computed once by a caller that observes many frames.
     """
-    class_logit = np.array([params.detection.class_logit.get(c, 0.0) for c in VEHICLE_CLASSES])
+    class_logit, constants = constants or model_constants(params, effect)
     detected, translation, size, yaw, velocity, attribute, score = observe_rows(
         np.ascontiguousarray(gt.translation, dtype=np.float64),
         np.ascontiguousarray(gt.size_wlh, dtype=np.float64),
@@ -259,7 +270,7 @@ def _observe(
         np.ascontiguousarray(gt.attribute, dtype=np.int64),
         np.ascontiguousarray(occlusion, dtype=np.float64),
         class_logit,
-        error_constants(params, effect),
+        constants,
         np.ascontiguousarray(draws.detect_latent, dtype=np.float64),
         np.ascontiguousarray(draws.errors, dtype=np.float64),
         np.ascontiguousarray(draws.score_noise, dtype=np.float64),
@@ -371,6 +382,7 @@ class StreamingEmulator:
     ) -> None:
         self.params, self.rng, self.step_s = params, rng, step_s
         self.effect = params.effect(condition, severity)
+        self._constants = model_constants(params, self.effect)
         rho_detect, rho_error = _correlations(params, step_s)
         self._rho = np.array([rho_detect] + [rho_error] * 9)
         self._tracks = np.zeros(0, dtype=np.int64)  # sorted ids of the last frame's tracks
@@ -395,10 +407,7 @@ class StreamingEmulator:
         visible = frame.box_occlusion < NO_POINTS_OCCLUSION
         tracks = frame.box_track[visible].astype(np.int64)
         state = self.rng.standard_normal((len(tracks), 10))  # a new track starts stationary
-        if len(self._tracks) and len(tracks):
-            where = np.searchsorted(self._tracks, tracks).clip(max=len(self._tracks) - 1)
-            known = self._tracks[where] == tracks
-            state[known] = rho * self._state[where[known]] + np.sqrt(1.0 - rho**2) * state[known]
+        continue_states(self._tracks, self._state, tracks, state, rho, np.sqrt(1.0 - rho**2))
         order = np.argsort(tracks)
         self._tracks, self._state = tracks[order], state[order]
         draws = _Draws(
@@ -408,9 +417,8 @@ class StreamingEmulator:
             flip=self.rng.random(len(gt)),
             wrong=self.rng.random(len(gt)),
         )
-        tp, _ = _observe(
-            gt, frame.box_occlusion[visible].astype(float), draws, self.params, self.effect
-        )
+        occlusion = frame.box_occlusion[visible].astype(float)
+        tp, _ = _observe(gt, occlusion, draws, self.params, self.effect, self._constants)
         for _ in range(elapsed - 1):  # ghosts are born and die in the skipped frames too
             self._advance_ghosts()
         self._advance_ghosts()

@@ -154,3 +154,17 @@ def _ndtr(x):
         return 0.5 + 0.5 * math.erf(t)
     y = 0.5 * math.erfc(z)
     return 1.0 - y if t > 0 else y
+
+
+@numba.njit(cache=True)
+def continue_states(previous_tracks, previous_state, tracks, state, rho, innovation):
+    """The AR(1) step of the tracks seen before: ``state`` holds a fresh N(0, 1) row per
+    track (a new track starts stationary); a track found in the sorted ``previous_tracks``
+    becomes rho * its previous state + innovation * its fresh row (in place)."""
+    if len(previous_tracks) == 0:
+        return
+    for i in range(len(tracks)):
+        j = min(np.searchsorted(previous_tracks, tracks[i]), len(previous_tracks) - 1)
+        if previous_tracks[j] == tracks[i]:
+            for k in range(state.shape[1]):
+                state[i, k] = rho[k] * previous_state[j, k] + innovation[k] * state[i, k]
