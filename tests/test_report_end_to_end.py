@@ -95,9 +95,10 @@ def test_ratios_against_auto_and_the_oracle(tmp_path):
     targets = summary["targets"]
     assert targets["ene_p_reduction_vs_auto"]["relation"] == ["within"]
     assert targets["dr_increase_vs_auto_pct"]["relation"] == ["above"]
-    assert targets["dr_increase_vs_auto_pct"]["met"] is True
-    assert targets["oracle_gap"]["met"] is False  # 1.25 > 1.15
-    assert targets["ttc_r_vs_auto"]["met"] is True
+    # one hand-made episode each, without the per-route fields: no interval, so no verdict
+    # (the point estimates alone decide nothing; test_report_intervals.py has the verdicts)
+    for key in ("dr_increase_vs_auto_pct", "oracle_gap", "ttc_r_vs_auto"):
+        assert targets[key]["met"] is None and targets[key]["verdict"] is None
 
 
 def test_the_report_names_missing_stages_and_writes_whole_files(tmp_path):
@@ -226,7 +227,8 @@ def test_no_why_section_when_every_claim_holds(tmp_path):
         },
     )
     summary = write_report(tmp_path)
-    assert summary["targets"]["ene_p_reduction_vs_auto"]["met"] is True
+    assert summary["targets"]["ene_p_reduction_vs_auto"]["relation"] == ["within"]
+    assert summary["targets"]["no_collisions"]["verdict"] == "met"  # a count: no interval
     assert "### Why" not in (tmp_path / "report.md").read_text()
 
 

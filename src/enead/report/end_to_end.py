@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any
 
 from enead.energy.perception import driving_range_km_per_kwh
+from enead.report.claims import interval_claims, judged, plot_intervals
 from enead.utils.run import write_json_atomic
 
 BANDS = ("low", "medium", "high", "overall")
@@ -159,7 +160,11 @@ def summarise(root: Path) -> dict[str, Any]:
         "perception_nds_per_true_level": per_level,
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "requirements_met_per_level": _requirements_met(root),
-        "targets": _targets(frameworks, reduction, dr_increase, gap),
+        # the paper's claims, judged by their paired intervals (enead.report.claims)
+        "targets": judged(
+            _targets(frameworks, reduction, dr_increase, gap),
+            interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER),
+        ),
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
     }
 
@@ -573,6 +578,13 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
     )
     if summary["targets"]:
         lines += _claims(summary["targets"])
+        if plot_intervals(figures / "claims_intervals.png", summary["targets"]):
+            _figure(
+                lines,
+                "claims_intervals.png",
+                "Each claim's estimate (dot) and paired 95 % interval (green: met, red: not "
+                "met, grey: not distinguishable) against the claim's bound (dashed)",
+            )
         lines += _why(summary)
     _energy_breakdown(lines, jobs)
     _per_level_section(lines, summary, jobs)
@@ -653,8 +665,8 @@ def _per_level_section(lines, summary, jobs) -> None:
 
 
 def _claims(t: dict[str, Any]) -> list[str]:
-    """The paper's claims, measured, as a table with a verdict per row."""
-    verdict = {True: "met", False: "**not met**", None: "-"}
+    """The paper's claims, measured, as a table: the point estimate, its paired 95 %
+    interval and the interval's verdict (met / not met / not distinguishable)."""
 
     def pair(key: str, unit: str = "") -> str:
         return f"{t[key]['enead']:.2f} vs {t[key]['auto']:.2f}{unit}"
@@ -688,16 +700,38 @@ def _claims(t: dict[str, Any]) -> list[str]:
     cells = []
     for row in rows:
         claim = t[row[3]]
-        text = verdict[claim["met"]]
+        text = claim.get("verdict") or "- (no interval)"
+        if text != "met":
+            text = f"**{text}**"
         if claim.get("relation"):  # a range: per band below / within / above it
-            text += " (" + ", ".join(str(r) for r in claim["relation"]) + ")"
-        cells.append(row[:3] + [text])
-    table = _table(["claim", "measured", "paper / target", ""], cells)
+            text += " (point: " + ", ".join(str(r) for r in claim["relation"]) + ")"
+        cells.append(row[:3] + [_interval_text(claim.get("interval")), text])
+    table = _table(["claim", "measured", "paper / target", "95 % interval", "verdict"], cells)
     return table + [
-        "Nothing was tuned to match the paper. Below, this run's own measurements behind the "
-        "claims; docs/end_to_end.md has the longer analysis.",
+        "Each verdict is its interval's: 95 % BCa bootstrap over the routes both frameworks "
+        "drove (paired by band, route and seed); *not distinguishable* where the interval "
+        "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
+        "change over each route out); the collision row gives the exact (Clopper-Pearson) "
+        "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
+        "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
+        "analysis.",
         "",
     ]
+
+
+def _interval_text(interval: dict[str, Any] | None) -> str:
+    """ "[low, high] (n pairs)", per band for a per-band claim."""
+    if not interval:
+        return "-"
+    if "bands" in interval:
+        return "; ".join(
+            f"{band} {_interval_text(claim)}" for band, claim in interval["bands"].items()
+        )
+    low, high = interval["ci95"]
+    if low is None:
+        return f"- ({interval.get('pairs', 0)} pairs)"
+    count = interval.get("pairs", interval.get("routes"))
+    return f"[{low:.3g}, {high:.3g}] ({count} routes)"
 
 
 def _why(summary: dict[str, Any]) -> list[str]:
@@ -744,7 +778,14 @@ def _why(summary: dict[str, Any]) -> list[str]:
             "m/s."
         )
     policies = d["policies"]
-    unmet = [k for k in ("ttc_r", "ac", "dec") if not t[f"{k}_vs_auto"]["met"]]
+    # the claims the interval does not confirm where EneAD's estimate is the worse one (an
+    # undecided claim with EneAD ahead needs more routes, not a reason)
+    unmet = [
+        k
+        for k in ("ttc_r", "ac", "dec")
+        if t[f"{k}_vs_auto"]["met"] is not True
+        and t[f"{k}_vs_auto"]["enead"] > t[f"{k}_vs_auto"]["auto"]
+    ]
     if unmet and len(policies) == 2:
         e, a = policies["enead"], policies["auto"]
         label = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}

@@ -1,0 +1,153 @@
+"""The end-to-end claims against Auto and the Oracle, each with its paired interval.
+
+:func:`interval_claims` reads the frameworks' episode records (end_to_end/<framework>/
+metrics.json ``episodes``) and returns, per claim of the report's table, the comparison on
+the routes both frameworks drove, its 95 % bootstrap interval and its verdict
+(enead.report.intervals). DR is compared on the steady Ene-D (the change of kinetic energy
+over a route taken out, ``ene_d_steady``): on short routes that change is larger than the
+difference between policies. The raw-Ene-D DR stays in the report's tables beside it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from enead.report import intervals
+
+BANDS = ("low", "medium", "high")
+# fields an episode record needs for the pooled metrics (enead.decision.metrics)
+NEEDED = (
+    "band",
+    "route",
+    "steps",
+    "unsafe_steps",
+    "abs_jerk_sum",
+    "dec_sum",
+    "dec_steps",
+    "distance_km",
+    "ene_p",
+    "ene_d_steady",
+    "collided",
+)
+
+
+def usable(episodes: list[dict[str, Any]] | None) -> list[dict[str, Any]]:
+    """The episodes that carry every field the intervals need (older runs may not)."""
+    return [e for e in episodes or [] if all(e.get(k) is not None for k in NEEDED)]
+
+
+def interval_claims(
+    episodes: dict[str, list[dict[str, Any]]], paper: dict[str, Any]
+) -> dict[str, Any]:
+    """{claim: comparison, interval, verdict} for the claims of the report's table; {}
+    without EneAD's and Auto's episodes."""
+    enead, auto, oracle = (usable(episodes.get(k)) for k in ("enead", "auto", "oracle"))
+    if not enead or not auto:
+        return {}
+    low, _ = paper["ene_p_reduction_vs_auto"]
+    dr_low, _ = paper["dr_increase_vs_auto_pct"]
+
+    def per_band(a, b, metric, comparison, bound):
+        bands = {}
+        for band in BANDS:
+            a_band, b_band = ([e for e in x if e["band"] == band] for x in (a, b))
+            if a_band and b_band:
+                bands[band] = intervals.claim(a_band, b_band, metric, comparison, bound, ">=")
+        verdict = intervals.combined([c["verdict"] for c in bands.values()])
+        return {"bands": bands, "verdict": verdict}
+
+    claims = {
+        # Auto's Ene-P over EneAD's: the reduction factor
+        "ene_p_reduction_vs_auto": per_band(auto, enead, "ene_p", "ratio", low),
+        "dr_increase_vs_auto_pct": per_band(enead, auto, "dr_steady", "pct_change", dr_low),
+        "ttc_r_vs_auto": intervals.claim(enead, auto, "ttc_r", "difference", 0.0, "<="),
+        "ac_vs_auto": intervals.claim(enead, auto, "ac", "difference", 0.0, "<="),
+        "dec_vs_auto": intervals.claim(enead, auto, "dec", "difference", 0.0, "<="),
+        "no_collisions": _collisions(enead),
+    }
+    if oracle:
+        claims["oracle_gap"] = intervals.claim(
+            enead, oracle, "ene_p", "ratio", paper["oracle_gap_max"], "<="
+        )
+    return claims
+
+
+def _collisions(episodes: list[dict[str, Any]]) -> dict[str, Any]:
+    """A count, not an estimate: met only with none; the share's exact interval beside it."""
+    count = sum(int(e["collided"]) for e in episodes)
+    return {
+        "collisions": count,
+        "routes": len(episodes),
+        "share": count / len(episodes),
+        "ci95": intervals.share_interval(count, len(episodes)),
+        "verdict": intervals.MET if count == 0 else intervals.NOT_MET,
+    }
+
+
+def judged(targets: dict[str, Any], claims: dict[str, Any]) -> dict[str, Any]:
+    """The point-estimate targets with the intervals' verdicts: ``met`` is True / False only
+    where the interval decides (met / not met), None where it does not (not distinguishable,
+    or no interval: fewer than two paired routes)."""
+    out = {}
+    for key, target in targets.items():
+        claim = claims.get(key)
+        verdict = None if claim is None else claim["verdict"]
+        if claim is None and key == "no_collisions":  # a count: it needs no interval
+            verdict = intervals.MET if target["met"] else intervals.NOT_MET
+        met = {intervals.MET: True, intervals.NOT_MET: False}.get(verdict)
+        out[key] = {**target, "met": met, "verdict": verdict, "interval": claim}
+    return out
+
+
+LABELS = {
+    "ene_p_reduction_vs_auto": ("Ene-P reduction vs Auto (x)", "ratio"),
+    "dr_increase_vs_auto_pct": ("DR increase vs Auto, steady Ene-D (%)", "pct"),
+    "ttc_r_vs_auto": ("TTC-R, EneAD - Auto (%)", "difference"),
+    "ac_vs_auto": ("AC, EneAD - Auto (m/s^3)", "difference"),
+    "dec_vs_auto": ("DEC, EneAD - Auto (m/s^2)", "difference"),
+    "oracle_gap": ("Ene-P, EneAD / Oracle (x)", "ratio"),
+}
+
+
+def plot_intervals(path, targets: dict[str, Any]) -> bool:
+    """One panel per claim: each band's (or the overall) estimate with its 95 % interval
+    and the claim's bound; False (nothing drawn) without intervals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = []
+    for key, (label, _) in LABELS.items():
+        interval = (targets.get(key) or {}).get("interval")
+        if not interval:
+            continue
+        rows = interval["bands"] if "bands" in interval else {"overall": interval}
+        rows = {k: v for k, v in rows.items() if v["ci95"][0] is not None}
+        if rows:
+            panels.append((label, rows, targets[key]))
+    if not panels:
+        return False
+    columns = min(3, len(panels))
+    lines = -(-len(panels) // columns)
+    figure, axes = plt.subplots(lines, columns, figsize=(3.6 * columns, 2.4 * lines), squeeze=False)
+    for axis in axes.flat[len(panels) :]:
+        axis.set_visible(False)
+    for axis, (label, rows, target) in zip(axes.flat, panels, strict=False):
+        names = list(rows)
+        for y, name in enumerate(names):
+            claim = rows[name]
+            low, high = claim["ci95"]
+            colour = {"met": "tab:green", "not met": "tab:red"}.get(claim["verdict"], "tab:gray")
+            axis.plot([low, high], [y, y], color=colour, linewidth=3)
+            axis.plot(claim["estimate"], y, "o", color="black", markersize=4)
+        bound = next(iter(rows.values()))["bound"]
+        axis.axvline(bound, color="black", linestyle="--", linewidth=1)
+        axis.set_yticks(range(len(names)), names)
+        axis.set_ylim(-0.7, len(names) - 0.3)
+        axis.set_title(f"{label}\n{target.get('verdict') or '-'}", fontsize=8)
+        axis.tick_params(labelsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return True

@@ -1,0 +1,200 @@
+"""Claims with intervals: the paired bootstrap against scipy's own, the pooled metrics against
+enead.decision.metrics, and verdicts that say "not distinguishable" where noise decides."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from enead.decision.metrics import summarise as pool_episodes
+from enead.report import intervals
+from enead.report.claims import interval_claims
+from enead.report.end_to_end import PAPER, summarise, write_report
+
+KNOBS = {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}
+
+
+def route_episodes(rng, n, *, ene_p, ene_d, unsafe=0.02, band="low", seed=0, noise=0.05):
+    """n route records as the driving env writes them (the fields the pooling reads)."""
+    episodes = []
+    for route in range(n):
+        steps = int(rng.integers(300, 400))
+        distance = steps * 0.1 * 25.0 / 1000.0
+        energy_factor = 1.0 + noise * rng.standard_normal()
+        episodes.append(
+            {
+                "route": route,
+                "band": band,
+                "seed": seed,
+                "steps": steps,
+                "unsafe_steps": int(rng.binomial(steps, unsafe)),
+                "speed_sum": steps * (25.0 + rng.normal()),
+                "abs_jerk_sum": steps * abs(rng.normal(0.5, 0.1)),
+                "dec_sum": float(rng.uniform(0, 5)),
+                "dec_steps": int(rng.integers(0, 20)),
+                "collided": False,
+                "distance_km": distance,
+                "ene_p": ene_p * energy_factor,
+                "ene_d": ene_d * (1.0 + noise * rng.standard_normal()),
+                "ene_d_steady": ene_d * energy_factor,
+            }
+        )
+    return episodes
+
+
+def test_the_paired_interval_is_scipys_paired_bootstrap():
+    """With one step per route the pooled VEL is a mean, so the comparison is a difference
+    of paired means: scipy.stats.bootstrap(paired=True) with the same generator must give
+    the same interval."""
+    rng = np.random.default_rng(0)
+    a_speed, b_speed = rng.normal(25, 2, 40), rng.normal(24, 2, 40)
+    a = [{"band": "low", "route": i, "speed_sum": v, "steps": 1} for i, v in enumerate(a_speed)]
+    b = [{"band": "low", "route": i, "speed_sum": v, "steps": 1} for i, v in enumerate(b_speed)]
+    ours = intervals.compare(a, b, "vel", "difference", seed=3, resamples=999)
+    theirs = stats.bootstrap(
+        (a_speed, b_speed),
+        lambda x, y, axis=-1: x.mean(axis=axis) - y.mean(axis=axis),
+        paired=True,
+        vectorized=True,
+        n_resamples=999,
+        method="BCa",
+        random_state=np.random.default_rng(3),
+    ).confidence_interval
+    assert ours["pairs"] == 40
+    assert ours["estimate"] == pytest.approx(a_speed.mean() - b_speed.mean())
+    assert ours["ci95"] == pytest.approx([theirs.low, theirs.high], rel=1e-12)
+
+
+def test_pooling_matches_the_env_metrics_module():
+    """The same episodes through enead.decision.metrics.summarise (the figures the report's
+    tables show) and through the intervals' pooling."""
+    from enead.config.schemas import DeviceProfile
+    from enead.energy.perception import ene_p_kwh_per_100km
+
+    device = DeviceProfile()
+    rng = np.random.default_rng(2)
+    episodes = route_episodes(rng, 25, ene_p=0.3, ene_d=15.0)
+    for e in episodes:
+        e["perception_flops"] = float(rng.uniform(1e13, 5e13))
+        e["ene_p"] = ene_p_kwh_per_100km(e["perception_flops"], e["distance_km"], device)
+        e["energy_wh"] = e["ene_d"] * e["distance_km"] * 10.0
+        e["kinetic_wh"] = (e["ene_d"] - e["ene_d_steady"]) * e["distance_km"] * 10.0
+    pooled = pool_episodes(episodes, device)
+    for metric in ("ttc_r", "vel", "ac", "dec", "ene_p", "ene_d", "ene_d_steady"):
+        assert intervals.pooled(episodes, metric) == pytest.approx(pooled[metric], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("ci95", "direction", "expected"),
+    [
+        ([2.0, 2.5], ">=", "met"),
+        ([1.0, 1.8], ">=", "not met"),
+        ([1.5, 2.5], ">=", "not distinguishable"),
+        ([-0.3, -0.1], "<=", "met"),
+        ([0.1, 0.3], "<=", "not met"),
+        ([-0.1, 0.1], "<=", "not distinguishable"),
+        ([None, None], "<=", None),
+    ],
+)
+def test_verdicts(ci95, direction, expected):
+    bound = 1.9 if direction == ">=" else 0.0
+    assert intervals.verdict(ci95, bound, direction) == expected
+
+
+def test_noise_is_not_distinguishable_and_a_real_difference_is_met():
+    """Two frameworks whose Ene-D differs by noise only: the point estimate picks a side, the
+    interval does not. A real 3x Ene-P reduction on the same routes: met."""
+    rng = np.random.default_rng(4)
+    auto = route_episodes(rng, 12, ene_p=0.9, ene_d=15.0, noise=0.2)
+    enead = route_episodes(rng, 12, ene_p=0.3, ene_d=15.0, noise=0.2)
+    same = intervals.claim(enead, auto, "ene_d_steady", "difference", 0.0, "<=")
+    assert same["verdict"] == "not distinguishable"
+    assert same["ci95"][0] < 0.0 < same["ci95"][1]
+    reduction = intervals.claim(auto, enead, "ene_p", "ratio", 1.9, ">=")
+    assert reduction["verdict"] == "met" and reduction["ci95"][0] > 1.9
+
+
+def test_routes_pair_by_band_route_and_seed_whatever_their_order():
+    rng = np.random.default_rng(5)
+    a = route_episodes(rng, 6, ene_p=0.5, ene_d=15.0)
+    b = [dict(e, ene_p=e["ene_p"] / 2.0) for e in reversed(a[1:])]  # route 0 missing in b
+    left, right = intervals.pair_routes(a, b)
+    assert len(left) == 5
+    assert all(x["route"] == y["route"] for x, y in zip(left, right, strict=True))
+    result = intervals.compare(a, b, "ene_p", "ratio")
+    assert result["pairs"] == 5 and result["estimate"] == pytest.approx(2.0)
+    assert result["ci95"] == pytest.approx([2.0, 2.0])  # the same ratio on every route
+    one = intervals.compare(a[:1], a[:1], "ene_p", "ratio")
+    assert one["pairs"] == 1 and one["ci95"] == [None, None]  # one pair: no interval
+
+
+def test_collision_share_interval_is_clopper_pearson():
+    low, high = intervals.share_interval(0, 100)
+    assert low == 0.0 and high == pytest.approx(1 - 0.025 ** (1 / 100), rel=1e-6)
+    low, high = intervals.share_interval(3, 10)
+    assert (low, high) == pytest.approx((0.0667, 0.6525), abs=1e-4)
+
+
+def framework(name, episodes):
+    values = pool_like(episodes)
+    return {
+        "framework": name,
+        "label": name,
+        "policy": "rule",
+        "perception": {"requirement": 0.74},
+        "classifier_rate_hz": None,
+        "test": {"overall": values, "bands": {"low": values}},
+        "episodes": [
+            dict(e, perception_flops=1e12, level_timeline=[], configuration=KNOBS) for e in episodes
+        ],
+    }
+
+
+def pool_like(episodes):
+    ene_p, ene_d = (intervals.pooled(episodes, m) for m in ("ene_p", "ene_d"))
+    return {
+        "ene_p": ene_p,
+        "ene_d": ene_d,
+        "ene_d_steady": intervals.pooled(episodes, "ene_d_steady"),
+        "dr": 100.0 / (ene_p + ene_d),
+        **{m: intervals.pooled(episodes, m) for m in ("ttc_r", "vel", "ac", "dec")},
+        "collisions": 0,
+        "episodes": len(episodes),
+        "ene_q": 0.0,
+        "switches_per_km": 0.0,
+        "distance_km": sum(e["distance_km"] for e in episodes),
+    }
+
+
+def test_the_report_judges_each_claim_by_its_interval(tmp_path):
+    rng = np.random.default_rng(6)
+    runs = {
+        "auto": route_episodes(rng, 20, ene_p=0.9, ene_d=15.0, unsafe=0.02),
+        "enead": route_episodes(rng, 20, ene_p=0.3, ene_d=15.0, unsafe=0.02),
+        "oracle": route_episodes(rng, 20, ene_p=0.28, ene_d=15.0),
+    }
+    for name, episodes in runs.items():
+        folder = tmp_path / "end_to_end" / name
+        folder.mkdir(parents=True)
+        (folder / "metrics.json").write_text(json.dumps(framework(name, episodes)))
+    claims = interval_claims(runs, PAPER)
+    assert claims["ene_p_reduction_vs_auto"]["verdict"] == "met"
+    assert claims["oracle_gap"]["verdict"] == "met"  # 0.3 / 0.28 = 1.07 <= 1.15
+    assert claims["dr_increase_vs_auto_pct"]["verdict"] in ("not met", "not distinguishable")
+    summary = summarise(tmp_path)
+    targets = summary["targets"]
+    assert targets["ene_p_reduction_vs_auto"]["met"] is True
+    assert targets["ttc_r_vs_auto"]["interval"]["pairs"] == 20
+    # the same TTC share: the sign of the point estimate is chance, the verdict is not
+    assert targets["ttc_r_vs_auto"]["verdict"] == "not distinguishable"
+    assert targets["ttc_r_vs_auto"]["met"] is None
+    write_report(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert "| 95 % interval | verdict |" in report
+    assert "(20 routes)" in report and "**not distinguishable**" in report
+    assert (tmp_path / "figures" / "claims_intervals.png").stat().st_size > 5000
+    assert math.isfinite(targets["oracle_gap"]["interval"]["ci95"][1])
