@@ -198,3 +198,32 @@ def test_the_report_judges_each_claim_by_its_interval(tmp_path):
     assert "(20 routes)" in report and "**not distinguishable**" in report
     assert (tmp_path / "figures" / "claims_intervals.png").stat().st_size > 5000
     assert math.isfinite(targets["oracle_gap"]["interval"]["ci95"][1])
+
+
+def test_agents_are_compared_route_by_route_in_the_decision_section(tmp_path):
+    """EneAD's policy against RP-DQN on the same 30 test routes: a clearly lower TTC-R is met,
+    the same VEL is within 5 %, and the collision shares differ by noise only."""
+    rng = np.random.default_rng(7)
+    enead = route_episodes(rng, 30, ene_p=0.3, ene_d=15.0, unsafe=0.01)
+    rpdqn = route_episodes(rng, 30, ene_p=0.3, ene_d=15.0, unsafe=0.05)
+    enead[3]["collided"] = rpdqn[5]["collided"] = True
+    for name, episodes in (("enead", enead), ("rpdqn", rpdqn)):
+        folder = tmp_path / "decision" / name
+        folder.mkdir(parents=True)
+        job = {
+            "test": {"overall": pool_like(episodes)},
+            "test_ground_truth": {"overall": {"collisions": 0}},
+            "training": {"frames": 1000, "seconds": 10.0},
+            "episodes": episodes,
+        }
+        (folder / "metrics.json").write_text(json.dumps(job))
+    from enead.report.claims import agent_claims
+    from enead.report.end_to_end import _jobs
+
+    claims = agent_claims(_jobs(tmp_path / "decision"))["rpdqn"]
+    assert claims["ttc_r"]["verdict"] == "met" and claims["ttc_r"]["pairs"] == 30
+    assert claims["vel"]["verdict"] == "met"  # the same speeds: within 5 %
+    assert claims["collision_share"]["verdict"] == "not distinguishable"
+    write_report(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert "| rpdqn | TTC-R: EneAD - other (%) |" in report

@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from enead.report import intervals
+from enead.report.markdown import cell, table
 
 BANDS = ("low", "medium", "high")
 # fields an episode record needs for the pooled metrics (enead.decision.metrics)
@@ -27,6 +28,7 @@ NEEDED = (
     "distance_km",
     "ene_p",
     "ene_d_steady",
+    "speed_sum",
     "collided",
 )
 
@@ -70,6 +72,31 @@ def interval_claims(
             enead, oracle, "ene_p", "ratio", paper["oracle_gap_max"], "<="
         )
     return claims
+
+
+def agent_claims(jobs: dict[str, dict[str, Any]], ours: str = "enead") -> dict[str, Any]:
+    """The paper's decision claims for ``ours`` against every other agent of the decision
+    stage, on the test routes both drove (paired by band, route and seed): TTC-R, AC and DEC
+    no higher (difference <= 0), VEL within 5 % of the other's (change >= -5 %). The
+    intervals cover the routes, not the training seeds unless the jobs hold several."""
+    mine = usable((jobs.get(ours) or {}).get("episodes"))
+    if not mine:
+        return {}
+    out = {}
+    for name, job in jobs.items():
+        theirs = usable(job.get("episodes"))
+        if name == ours or not theirs:
+            continue
+        out[name] = {
+            "ttc_r": intervals.claim(mine, theirs, "ttc_r", "difference", 0.0, "<="),
+            "vel": intervals.claim(mine, theirs, "vel", "pct_change", -5.0, ">="),
+            "ac": intervals.claim(mine, theirs, "ac", "difference", 0.0, "<="),
+            "dec": intervals.claim(mine, theirs, "dec", "difference", 0.0, "<="),
+            "collision_share": intervals.claim(
+                mine, theirs, "collision_share", "difference", 0.0, "<="
+            ),
+        }
+    return out
 
 
 def _collisions(episodes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -151,3 +178,105 @@ def plot_intervals(path, targets: dict[str, Any]) -> bool:
     figure.savefig(path, dpi=120)
     plt.close(figure)
     return True
+
+
+def claims_table(t: dict[str, Any]) -> list[str]:
+    """The paper's claims, measured, as a table: the point estimate, its paired 95 %
+    interval and the interval's verdict (met / not met / not distinguishable)."""
+
+    def pair(key: str, unit: str = "") -> str:
+        return f"{t[key]['enead']:.2f} vs {t[key]['auto']:.2f}{unit}"
+
+    reduction = ", ".join(cell(v, ".2f") + "x" for v in t["ene_p_reduction_vs_auto"]["measured"])
+    dr = ", ".join(cell(v, "+.2f") + " %" for v in t["dr_increase_vs_auto_pct"]["measured"])
+    rows = [
+        ["Ene-P reduction vs Auto per band", reduction, "1.9x-3.5x", "ene_p_reduction_vs_auto"],
+        ["DR increase vs Auto per band", dr, "3.9-8.5 %", "dr_increase_vs_auto_pct"],
+        [
+            "TTC-R: EneAD <= Auto",
+            pair("ttc_r_vs_auto", " %"),
+            "as small as Auto's",
+            "ttc_r_vs_auto",
+        ],
+        ["AC: EneAD <= Auto", pair("ac_vs_auto"), "the smallest", "ac_vs_auto"],
+        ["DEC: EneAD <= Auto", pair("dec_vs_auto"), "the smallest", "dec_vs_auto"],
+        [
+            "collisions (EneAD, Auto)",
+            f"{t['no_collisions']['enead']}, {t['no_collisions']['auto']}",
+            "none",
+            "no_collisions",
+        ],
+        [
+            "EneAD's Ene-P / the Oracle's",
+            cell(t["oracle_gap"]["measured"], ".3f"),
+            "<= 1.15",
+            "oracle_gap",
+        ],
+    ]
+    cells = []
+    for row in rows:
+        claim = t[row[3]]
+        text = claim.get("verdict") or "- (no interval)"
+        if text != "met":
+            text = f"**{text}**"
+        if claim.get("relation"):  # a range: per band below / within / above it
+            text += " (point: " + ", ".join(str(r) for r in claim["relation"]) + ")"
+        cells.append(row[:3] + [interval_text(claim.get("interval")), text])
+    rows_md = table(["claim", "measured", "paper / target", "95 % interval", "verdict"], cells)
+    return rows_md + [
+        "Each verdict is its interval's: 95 % BCa bootstrap over the routes both frameworks "
+        "drove (paired by band, route and seed); *not distinguishable* where the interval "
+        "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
+        "change over each route out); the collision row gives the exact (Clopper-Pearson) "
+        "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
+        "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
+        "analysis.",
+        "",
+    ]
+
+
+def agent_claims_table(claims: dict[str, Any]) -> list[str]:
+    """EneAD's policy against each other agent, metric by metric, with paired intervals."""
+    if not claims:
+        return []
+    label = {
+        "ttc_r": ("TTC-R: EneAD - other (%)", "+.2f"),
+        "vel": ("VEL: EneAD vs other (%, claim >= -5)", "+.2f"),
+        "ac": ("AC: EneAD - other (m/s^3)", "+.3f"),
+        "dec": ("DEC: EneAD - other (m/s^2)", "+.3f"),
+        "collision_share": ("collided routes: EneAD - other (share)", "+.3f"),
+    }
+    rows = []
+    for agent, metrics in claims.items():
+        for key, claim in metrics.items():
+            name, form = label[key]
+            rows.append(
+                [
+                    agent,
+                    name,
+                    cell(claim["estimate"], form),
+                    interval_text(claim),
+                    claim["verdict"] or "- (no interval)",
+                ]
+            )
+    return table(["other agent", "comparison", "estimate", "95 % interval", "verdict"], rows) + [
+        "Paired by test route (band, route, seed): the intervals cover the routes drawn, not "
+        "the training seed (one per agent in this run; the three-seed table below covers "
+        "both).",
+        "",
+    ]
+
+
+def interval_text(interval: dict[str, Any] | None) -> str:
+    """ "[low, high] (n pairs)", per band for a per-band claim."""
+    if not interval:
+        return "-"
+    if "bands" in interval:
+        return "; ".join(
+            f"{band} {interval_text(claim)}" for band, claim in interval["bands"].items()
+        )
+    low, high = interval["ci95"]
+    if low is None:
+        return f"- ({interval.get('pairs', 0)} pairs)"
+    count = interval.get("pairs", interval.get("routes"))
+    return f"[{low:.3g}, {high:.3g}] ({count} routes)"

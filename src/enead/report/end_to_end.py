@@ -18,8 +18,6 @@ SUMO world); the paper's figures are quoted beside them, never used to produce t
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import shutil
@@ -27,7 +25,17 @@ from pathlib import Path
 from typing import Any
 
 from enead.energy.perception import driving_range_km_per_kwh
-from enead.report.claims import interval_claims, judged, plot_intervals
+from enead.report.claims import (
+    agent_claims,
+    agent_claims_table,
+    claims_table,
+    interval_claims,
+    judged,
+    plot_intervals,
+)
+from enead.report.markdown import cell as _cell
+from enead.report.markdown import table as _table
+from enead.report.markdown import write_csv as _csv
 from enead.utils.run import write_json_atomic
 
 BANDS = ("low", "medium", "high", "overall")
@@ -343,31 +351,6 @@ def _range_claim(measured: list, low: float, high: float) -> dict[str, Any]:
 
 
 # -- writing ------------------------------------------------------------------------------
-def _cell(value: Any, form: str) -> str:
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "-"
-    if form == "d":
-        return str(int(value))
-    return format(value, form)
-
-
-def _table(header: list[str], rows: list[list[str]]) -> list[str]:
-    return [
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
-        *["| " + " | ".join(row) + " |" for row in rows],
-        "",
-    ]
-
-
-def _csv(path: Path, header: list[str], rows: list[list[Any]]) -> None:
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(header)
-    writer.writerows(rows)
-    path.write_text(buffer.getvalue())
-
-
 def _bar_charts(path: Path, frameworks: dict[str, dict[str, Any]]) -> list[str]:
     """The paper's figures: one bar chart per metric, frameworks grouped by density band;
     returns the titles of the visible panels in order."""
@@ -486,6 +469,7 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
     root = Path(root)
     summary = summarise(root)
     summary["diagnostics"] = diagnose(root, summary)
+    summary["decision_claims"] = agent_claims(_jobs(root / "decision"))
     summary["stages"] = stages or {}
     figures, tables = root / "figures", root / "tables"
     figures.mkdir(parents=True, exist_ok=True)
@@ -577,7 +561,7 @@ def _end_to_end_section(lines, root, summary, figures, tables) -> None:
         rows,
     )
     if summary["targets"]:
-        lines += _claims(summary["targets"])
+        lines += claims_table(summary["targets"])
         if plot_intervals(figures / "claims_intervals.png", summary["targets"]):
             _figure(
                 lines,
@@ -662,76 +646,6 @@ def _per_level_section(lines, summary, jobs) -> None:
         "level's; the other frameworks run one configuration on every level.",
         "",
     ]
-
-
-def _claims(t: dict[str, Any]) -> list[str]:
-    """The paper's claims, measured, as a table: the point estimate, its paired 95 %
-    interval and the interval's verdict (met / not met / not distinguishable)."""
-
-    def pair(key: str, unit: str = "") -> str:
-        return f"{t[key]['enead']:.2f} vs {t[key]['auto']:.2f}{unit}"
-
-    reduction = ", ".join(_cell(v, ".2f") + "x" for v in t["ene_p_reduction_vs_auto"]["measured"])
-    dr = ", ".join(_cell(v, "+.2f") + " %" for v in t["dr_increase_vs_auto_pct"]["measured"])
-    rows = [
-        ["Ene-P reduction vs Auto per band", reduction, "1.9x-3.5x", "ene_p_reduction_vs_auto"],
-        ["DR increase vs Auto per band", dr, "3.9-8.5 %", "dr_increase_vs_auto_pct"],
-        [
-            "TTC-R: EneAD <= Auto",
-            pair("ttc_r_vs_auto", " %"),
-            "as small as Auto's",
-            "ttc_r_vs_auto",
-        ],
-        ["AC: EneAD <= Auto", pair("ac_vs_auto"), "the smallest", "ac_vs_auto"],
-        ["DEC: EneAD <= Auto", pair("dec_vs_auto"), "the smallest", "dec_vs_auto"],
-        [
-            "collisions (EneAD, Auto)",
-            f"{t['no_collisions']['enead']}, {t['no_collisions']['auto']}",
-            "none",
-            "no_collisions",
-        ],
-        [
-            "EneAD's Ene-P / the Oracle's",
-            _cell(t["oracle_gap"]["measured"], ".3f"),
-            "<= 1.15",
-            "oracle_gap",
-        ],
-    ]
-    cells = []
-    for row in rows:
-        claim = t[row[3]]
-        text = claim.get("verdict") or "- (no interval)"
-        if text != "met":
-            text = f"**{text}**"
-        if claim.get("relation"):  # a range: per band below / within / above it
-            text += " (point: " + ", ".join(str(r) for r in claim["relation"]) + ")"
-        cells.append(row[:3] + [_interval_text(claim.get("interval")), text])
-    table = _table(["claim", "measured", "paper / target", "95 % interval", "verdict"], cells)
-    return table + [
-        "Each verdict is its interval's: 95 % BCa bootstrap over the routes both frameworks "
-        "drove (paired by band, route and seed); *not distinguishable* where the interval "
-        "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
-        "change over each route out); the collision row gives the exact (Clopper-Pearson) "
-        "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
-        "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
-        "analysis.",
-        "",
-    ]
-
-
-def _interval_text(interval: dict[str, Any] | None) -> str:
-    """ "[low, high] (n pairs)", per band for a per-band claim."""
-    if not interval:
-        return "-"
-    if "bands" in interval:
-        return "; ".join(
-            f"{band} {_interval_text(claim)}" for band, claim in interval["bands"].items()
-        )
-    low, high = interval["ci95"]
-    if low is None:
-        return f"- ({interval.get('pairs', 0)} pairs)"
-    count = interval.get("pairs", interval.get("routes"))
-    return f"[{low:.3g}, {high:.3g}] ({count} routes)"
 
 
 def _why(summary: dict[str, Any]) -> list[str]:
@@ -1101,6 +1015,7 @@ def _decision_section(lines, root, figures, tables) -> None:
         )
     lines += _table(header, rows)
     _csv(tables / "decision.csv", header, rows)
+    lines += agent_claims_table(agent_claims(jobs))  # summary.json decision_claims
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
         "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "
