@@ -257,3 +257,21 @@ def test_dataset_build_labels_by_kind_and_regenerates_exactly_a_changed_scenario
     again, stats = build_image_dataset(*args)
     assert stats["rendered"] == 1 and victim.read_bytes() == original
     assert again.scenarios == manifest.scenarios
+
+
+def test_a_manifests_checksums_are_verified_not_trusted(tmp_path):
+    """Before, an image whose bytes differ from the manifest's sha256 trained unnoticed."""
+    import hashlib
+
+    import cv2
+
+    good = tmp_path / "good.png"
+    cv2.imwrite(str(good), np.zeros((8, 12, 3), np.uint8))
+    digest = hashlib.sha256(good.read_bytes()).hexdigest()
+    ImageManifest.load(_manifest(tmp_path, [{"file": "good.png", "sha256": digest}])).verify()
+    wrong = ImageManifest.load(_manifest(tmp_path, [{"file": "good.png", "sha256": "0" * 64}]))
+    with pytest.raises(ImageDataError, match=r"1 image\(s\) do not match.*good.png does not"):
+        wrong.verify()
+    gone = ImageManifest.load(_manifest(tmp_path, [{"file": "gone.png", "sha256": digest}]))
+    with pytest.raises(ImageDataError, match="gone.png is missing"):
+        gone.verify()

@@ -71,7 +71,9 @@ def fit(module: DecisionModule, root=None) -> DecisionModule:
     return module
 
 
-def train(agent: dict, frames: int, tmp_path=None, seed: int = 0) -> DecisionModule:
+def train(
+    agent: dict, frames: int, tmp_path=None, seed: int = 0, warmup: int = 0
+) -> DecisionModule:
     from torchrl.collectors import Collector
 
     pl.seed_everything(seed, verbose=False)
@@ -88,6 +90,7 @@ def train(agent: dict, frames: int, tmp_path=None, seed: int = 0) -> DecisionMod
             **agent,
         },
         total_frames=frames,
+        warmup_frames=warmup,
         learn_start=200,
         make_collector=make_collector,
     )
@@ -135,6 +138,17 @@ def test_agents_learn_a_second_parameterized_task(agent, floor):
     module = train(agent, frames=4000)
     achieved = greedy_return(module)
     assert achieved > floor > random + 0.5, (achieved, random)
+
+
+def test_a_foreign_env_warms_up_on_random_actions_and_then_learns():
+    """On an env the rule driver cannot read, the warm-up is uniformly random (before, any
+    warm-up above 0 failed: "cannot reshape array of size 2 into shape (6,3)"), and the
+    agent learns after it; asking for the rule driver there is refused by name."""
+    module = train({"name": "enead", "target_penalty": 0.4}, frames=4000, warmup=1000)
+    assert type(module.acting.rule).__name__ == "RandomPolicy"
+    assert greedy_return(module) > 0.9
+    with pytest.raises(ValueError, match=r"decision.agent.warmup: the rule driver reads"):
+        toy_module({"name": "enead", "warmup": "rule"}, warmup_frames=10)
 
 
 def test_transitions_carry_the_next_executed_parameters_across_batches():
@@ -337,3 +351,72 @@ def test_the_collector_process_acts_with_the_learners_weights_as_they_change():
             assert (batch["seen_weight"] == 1).all() and (batch["seen_frames"] == 100).all()
     finally:
         collector.shutdown()
+
+
+ORPHAN_SCRIPT = """
+import os, signal, sys, time
+sys.path.insert(0, {tests!r})
+from tensordict.nn import TensorDictModule
+from enead.decision.agents.policy import RandomPolicy
+from enead.decision.wrappers import process_collector, to_torchrl
+from test_decision_agents import make_stuck_param_target
+
+policy = TensorDictModule(
+    RandomPolicy(2, 1), in_keys=["observation", "action_mask"], out_keys=["lane", "params"]
+)
+collector = process_collector(make_stuck_param_target, policy, 20)
+next(iter(collector))
+time.sleep(3)  # the worker collects on, into the step that hangs
+children = open(f"/proc/{{os.getpid()}}/task/{{os.getpid()}}/children").read().split()
+print(" ".join(children), flush=True)
+os.kill(os.getpid(), signal.SIGKILL)  # no shutdown, as a killed training run
+"""
+
+
+class StuckParamTarget(ParamTarget):
+    """ParamTarget whose 31st step does not return (a simulator that hangs): the worker is
+    in it when the learner dies, after the first batch of 20."""
+
+    steps = 0
+
+    def step(self, action):
+        StuckParamTarget.steps += 1
+        if StuckParamTarget.steps > 30:
+            import time
+
+            time.sleep(3600)
+        return super().step(action)
+
+
+def make_stuck_param_target():
+    return to_torchrl(StuckParamTarget())
+
+
+def _ended(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split(") ", 1)[1].startswith("Z")  # a zombie has ended
+    except FileNotFoundError:
+        return True
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="reads /proc (Linux)")
+def test_a_killed_learner_takes_its_collector_worker_with_it(tmp_path):
+    """Before, the worker of a SIGKILLed run lived on, orphaned (87 minutes, 200 MB): one
+    busy in its env (here, one that hangs) never reads that its parent has gone."""
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    script = ORPHAN_SCRIPT.format(tests=str(Path(__file__).parent))
+    run = subprocess.run(
+        [sys.executable, "-c", script], capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == -signal.SIGKILL, run.stderr[-2000:]
+    children = [int(pid) for pid in run.stdout.split()]
+    assert children, "the collector started no worker process"
+    deadline = time.monotonic() + 120.0  # generous: the worker polls its parent every second
+    while time.monotonic() < deadline and not all(_ended(pid) for pid in children):
+        time.sleep(0.5)
+    assert all(_ended(pid) for pid in children), f"orphaned workers left: {children}"

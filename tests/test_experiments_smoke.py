@@ -80,3 +80,56 @@ def test_end_to_end_without_its_inputs_names_the_missing_one(tmp_path, framework
     assert done.returncode == 2, done.stdout[-2000:] + done.stderr[-2000:]
     assert missing in done.stdout + done.stderr
     assert not (tmp_path / "metrics.json").exists()
+
+
+@pytest.mark.parametrize("bad", ["dictionary", "checkpoint"])
+def test_end_to_end_names_a_corrupt_input_before_it_drives(tmp_path, bad):
+    """A truncated dictionary.yaml or a garbage classifier checkpoint: before, an
+    AttributeError or torch's weights_only advice, after about 50 s, naming no file."""
+    dictionary, checkpoint = tmp_path / "dictionary.yaml", tmp_path / "last.ckpt"
+    dictionary.write_text("instances:\n- overrides:\n  - tune.level=1\n  dictionary:\n")
+    checkpoint.write_bytes(b"\x80\x04 not a checkpoint")
+    overrides = [f"end_to_end.classifier.checkpoint={checkpoint}"]
+    if bad == "dictionary":
+        overrides.append(f"end_to_end.env.perception.dictionary={dictionary}")
+    done = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=end_to_end",
+        "+smoke=ci",
+        "framework=enead",
+        *overrides,
+        f"hydra.run.dir={tmp_path / 'run'}",
+        timeout=300,
+    )
+    output = done.stdout + done.stderr
+    assert done.returncode != 0, output[-2000:]
+    named = dictionary if bad == "dictionary" else checkpoint
+    assert f"{named}" in output, output[-2000:]
+    assert "instance 0 is incomplete" in output or bad == "checkpoint"
+    assert not (tmp_path / "run" / "metrics.json").exists()
+
+
+@pytest.mark.parametrize(
+    ("override", "named"),
+    [
+        ("tune.skip=12", "tune.skip = 12 is not in the knob space 'paper'"),
+        ("tune.model=yolo", "tune.model = 'yolo' is not in the knob space"),
+        ("tune.model=distillbev", "tune.model = 'distillbev' is not in the knob space"),
+        ("tune.interpolation=cubic", "tune.interpolation = 'cubic' is not in the knob space"),
+        ("tune.level=9", "tune.level = 9: levels are 1..4"),
+    ],
+)
+def test_a_configuration_outside_the_knob_space_is_refused_before_any_work(
+    tmp_path, override, named
+):
+    """Before, these failed after the dataset work (28-55 s), and distillbev (a zoo model
+    outside the knob space) ran and exited 0."""
+    done = run_cli(
+        "-m", "enead.train", "+experiment=tune", override, f"hydra.run.dir={tmp_path}", timeout=120
+    )
+    output = done.stdout + done.stderr
+    assert done.returncode == 2, output[-2000:]
+    assert named in output
+    assert "allowed" in output or "levels are" in output
+    assert not (tmp_path / "metrics.json").exists()

@@ -214,6 +214,10 @@ def test_classifier_source_names_a_missing_checkpoint(tmp_path):
 
     with pytest.raises(FileNotFoundError, match="no classifier checkpoint"):
         ClassifierLevelSource(tmp_path / "none.ckpt", 1.0, 3.75, 0)
+    garbage = tmp_path / "garbage.ckpt"
+    garbage.write_bytes(b"\x80\x04not a checkpoint at all")
+    with pytest.raises(ValueError, match=r"garbage.ckpt is not a classifier checkpoint"):
+        ClassifierLevelSource(garbage, 1.0, 3.75, 0)
 
 
 # -- policy files ---------------------------------------------------------------------------
@@ -243,6 +247,12 @@ def test_a_policy_file_acts_like_the_module_it_came_from(tmp_path):
         expected = module.acting.agent.eval()(observation, mask)
         got = policy(observation, mask)
     assert torch.equal(expected[0], got[0]) and torch.allclose(expected[1], got[1])
+    # greedy whatever the caller's exploration type: one observation, one action (the module
+    # explores by default, and a loaded policy did: 3 lanes in 200 calls)
+    one, allowed = torch.randn(1, 25), torch.ones(1, 3, dtype=torch.int8)
+    actions = [policy(one, allowed) for _ in range(200)]
+    assert len({int(a[0]) for a in actions}) == 1
+    assert all(torch.equal(a[1], actions[0][1]) for a in actions)
     with pytest.raises(FileNotFoundError, match="no policy file"):
         load_policy(tmp_path / "missing.pt")
     (tmp_path / "bad.pt").write_bytes(b"not a policy")

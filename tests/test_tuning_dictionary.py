@@ -51,6 +51,27 @@ def test_bad_dictionaries_are_named(tmp_path):
         configurations_by_level(tmp_path / "d.yaml", 0.74)
 
 
+@pytest.mark.parametrize("cut", ["line end", "mid token"])
+def test_a_truncated_dictionary_is_named_with_what_is_missing(tmp_path, cut):
+    """A dictionary.yaml cut short (an interrupted copy): before, an AttributeError
+    ("'NoneType' object has no attribute 'items'") or a YAML error about "<unicode string>"."""
+    # the sweeper's order: overrides, then the dictionary
+    whole = yaml.safe_dump({"instances": [instance(1, 9), instance(2, 3)]}, sort_keys=False)
+    at = whole.index("dictionary:", whole.index("tune.level=2"))
+    if cut == "line end":  # "dictionary:" with nothing under it
+        text = whole[: whole.index("\n", at) + 1]
+    else:  # inside the quoted requirement of its second answer
+        text = whole[: whole.index("'0.74", at) + 4]
+    path = tmp_path / "dictionary.yaml"
+    path.write_text(text)
+    with pytest.raises(ValueError) as error:
+        configurations_by_level(path, 0.74)
+    message = str(error.value)
+    assert str(path) in message and "<unicode string>" not in message
+    if cut == "line end":
+        assert "instance 1 is incomplete" in message
+
+
 def test_requirements_met_per_level_by_hand(tmp_path):
     import json
 

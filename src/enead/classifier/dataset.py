@@ -89,6 +89,23 @@ class ImageManifest:
             for image in s["images"]
         ]
 
+    def verify(self) -> None:
+        """Every image the manifest lists is present and has its recorded sha256 (a user's
+        manifest is checked before training, not trusted); ImageDataError names the first
+        file that is not, and how many are not."""
+        bad = []
+        for scenario in self.scenarios:
+            for image in scenario["images"]:
+                path = self.path.parent / image["file"]
+                if not path.is_file():
+                    bad.append(f"{path} is missing")
+                elif image.get("sha256") and _sha256(path) != image["sha256"]:
+                    bad.append(f"{path} does not have the manifest's sha256 {image['sha256']}")
+        if bad:
+            raise ImageDataError(
+                f"{self.path}: {len(bad)} image(s) do not match the manifest; first: {bad[0]}"
+            )
+
     @classmethod
     def load(cls, path: str | Path) -> ImageManifest:
         path = Path(path)

@@ -298,6 +298,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
     stats: dict[str, Any] = {}
     if settings.manifest:
         manifest = ImageManifest.load(settings.manifest)
+        manifest.verify()
     else:
         manifest, stats = build_image_dataset(
             context.shared["world"],

@@ -32,7 +32,7 @@ from enead.decision.agents.networks import (
     ParamActor,
     ParamCritic,
 )
-from enead.decision.agents.policy import PDDPGPolicy, PDQNPolicy
+from enead.decision.agents.policy import GreedyPolicy, PDDPGPolicy, PDQNPolicy, RandomPolicy
 from enead.decision.agents.rule import RuleDriver
 
 log = logging.getLogger(__name__)
@@ -156,7 +156,27 @@ def load_policy(path) -> nn.Module:
     )
     module.acting.load_state_dict(state)
     acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
-    return acting.eval()
+    return GreedyPolicy(acting).eval()
+
+
+def _warmup_driver(settings, observation_size, choices, params, range_m, accel_scale_mps2):
+    """The warm-up's (or the rule agent's) driver: see AgentSettings.warmup."""
+    from enead.decision.observation import OBSERVATION_SIZE
+
+    driving = (observation_size, choices, params) == (OBSERVATION_SIZE, 3, 2)
+    kind = settings.warmup if settings.learns else "rule"
+    if kind == "auto":
+        kind = "rule" if driving else "random"
+    if kind == "rule" and not driving:
+        raise ValueError(
+            f"decision.agent{'.warmup' if settings.learns else ''}: the rule driver reads the "
+            f"driving env's observation ({OBSERVATION_SIZE} values, 3 choices of 2 "
+            f"parameters); this env has {observation_size} values, {choices} choices of "
+            f"{params}: use decision.agent.warmup=random (or auto)"
+        )
+    if kind == "random":
+        return RandomPolicy(choices, params)
+    return RuleDriver(settings.rule, range_m, accel_scale_mps2, params)
 
 
 def _as_is(batch):
@@ -191,7 +211,7 @@ class DecisionModule(pl.LightningModule):
         self.updates_per_frame, self.learn_start = updates_per_frame, learn_start
         self.make_collector = make_collector
         rule = (
-            RuleDriver(s.rule, range_m, accel_scale_mps2, params)
+            _warmup_driver(s, observation_size, choices, params, range_m, accel_scale_mps2)
             if warmup_frames or not (s.learns)
             else None
         )

@@ -10,6 +10,11 @@ reports it; :func:`process_collector` steps one in its own process beside the le
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import threading
+import time
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -92,7 +97,7 @@ def process_collector(make_env, policy, frames_per_batch: int):
     from torchrl.weight_update import SharedMemWeightSyncScheme
 
     return Collector(
-        [make_env],
+        [EndsWithParent(make_env)],
         policy,
         backend="process",
         num_collectors=1,
@@ -100,3 +105,40 @@ def process_collector(make_env, policy, frames_per_batch: int):
         frames_per_batch=frames_per_batch,
         weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=False)},
     )
+
+
+class EndsWithParent:
+    """``make_env`` for a worker process that ends when its parent does.
+
+    A learner killed with SIGKILL cannot shut its collector down, and the worker (a
+    multiprocessing child) would live on, orphaned; called in the worker, this starts a
+    daemon thread that exits the process once it has been re-parented (its parent died).
+    Called in a main process (no multiprocessing parent), it only makes the env.
+    """
+
+    POLL_S = 1.0
+
+    def __init__(self, make_env) -> None:
+        self.make_env = make_env
+
+    def __call__(self):
+        if multiprocessing.parent_process() is not None:
+            _watch_parent(self.POLL_S)
+        return self.make_env()
+
+
+_watching = threading.Event()
+
+
+def _watch_parent(poll_s: float) -> None:
+    if _watching.is_set():
+        return
+    _watching.set()
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os._exit(1)  # orphaned: nobody will read what this worker collects
+
+    threading.Thread(target=watch, name="enead-parent-watch", daemon=True).start()

@@ -157,12 +157,19 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             )
         check_exhaustive(perception.dictionary)
     make_source = None
+    if perception.dictionary:  # its errors name the file, before any driving
+        from enead.tuning.dictionary import configurations_by_level
+
+        configurations_by_level(perception.dictionary, perception.requirement)
     if perception.mode == "emulated" and perception.assignment == "predicted":
         if not settings.classifier.checkpoint:
             raise ConfigError(
                 f"framework {framework.name!r} runs the classifier in the loop: set "
                 "end_to_end.classifier.checkpoint=<classifier run>/checkpoints/last.ckpt"
             )
+        from enead.pipeline.level_source import load_classifier
+
+        load_classifier(settings.classifier.checkpoint)  # a bad file fails now, by name
         make_source = ClassifierSourceFactory(
             settings.classifier.checkpoint,
             settings.classifier.rate_hz,

@@ -46,6 +46,27 @@ class ClassifierLoopSettings:
     )
 
 
+def load_classifier(path: str | Path):
+    """The classifier of a checkpoint, in eval mode and float32; a missing, truncated or
+    foreign file is refused naming it (checked at a run's start, before any driving)."""
+    from enead.classifier.model import DifficultyClassifier
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"no classifier checkpoint at {path}: train one with "
+            "`python -m enead.train +experiment=classifier` (<run dir>/checkpoints/last.ckpt)"
+        )
+    try:
+        model = DifficultyClassifier.load_from_checkpoint(path, map_location="cpu")
+    except Exception as error:  # torch's unpickling errors name neither file nor remedy
+        first = str(error).strip().splitlines()[0] if str(error).strip() else type(error)
+        raise ValueError(
+            f"{path} is not a classifier checkpoint of `+experiment=classifier` ({first})"
+        ) from None
+    return model.float().eval()
+
+
 class ClassifierLevelSource:
     """``reset(route)``, ``due(time_s)``, ``classify(frame) -> level`` (1 = easiest), ``flops``."""
 
@@ -58,16 +79,8 @@ class ClassifierLevelSource:
         vote_window: int = 1,
     ):
         from enead.classifier.experiment import flops_per_image
-        from enead.classifier.model import DifficultyClassifier
 
-        path = Path(checkpoint)
-        if not path.is_file():
-            raise FileNotFoundError(
-                f"no classifier checkpoint at {path}: train one with "
-                "`python -m enead.train +experiment=classifier` (<run dir>/checkpoints/last.ckpt)"
-            )
-        self.model = DifficultyClassifier.load_from_checkpoint(path, map_location="cpu")
-        self.model = self.model.float().eval()
+        self.model = load_classifier(checkpoint)
         height, width = self.model.hparams.image_hw
         self.tile_hw = (height // 2, width // 3)  # the 2 x 3 camera mosaic
         self.levels = int(self.model.hparams.levels)

@@ -30,15 +30,22 @@ def configurations_by_level(path: str | Path, requirement: float) -> list[dict[s
             "(`python -m enead.train -m +experiment=tune`, <sweep dir>/dictionary.yaml)"
         )
     try:
-        data = yaml.safe_load(path.read_text())
+        with path.open() as stream:  # so that a YAML error's position names the file
+            data = yaml.safe_load(stream)
         instances = data["instances"]
     except (yaml.YAMLError, KeyError, TypeError) as error:
         raise ValueError(f"{path}: not a tuning dictionary (instances: [...]): {error}") from None
     by_level: dict[int, dict[str, Any]] = {}
     for number, instance in enumerate(instances):
-        level = _level(path, number, instance)
-        params = _answer(path, level, instance, requirement)
-        by_level[level] = {k.rsplit(".", 1)[-1]: v for k, v in params.items()}
+        try:
+            level = _level(path, number, instance)
+            params = _answer(path, level, instance, requirement)
+            by_level[level] = {k.rsplit(".", 1)[-1]: v for k, v in params.items()}
+        except (AttributeError, TypeError, KeyError) as error:  # a truncated or edited file
+            raise ValueError(
+                f"{path}: instance {number} is incomplete ({type(error).__name__}: {error}); "
+                "expected overrides: [tune.level=N] and dictionary: {requirement: params}"
+            ) from None
     levels = sorted(by_level)
     if levels != list(range(1, len(levels) + 1)):
         raise ValueError(f"{path}: levels {levels}; expected 1..k without gaps")
@@ -46,7 +53,7 @@ def configurations_by_level(path: str | Path, requirement: float) -> list[dict[s
 
 
 def _level(path: Path, number: int, instance: dict[str, Any]) -> int:
-    overrides = dict(o.split("=", 1) for o in instance.get("overrides", []))
+    overrides = dict(o.split("=", 1) for o in instance.get("overrides") or [] if "=" in o)
     level = [v for k, v in overrides.items() if k.rsplit(".", 1)[-1] == LEVEL_KEY]
     if not level:
         raise ValueError(

@@ -15,6 +15,7 @@ import logging
 from dataclasses import dataclass
 from typing import Any
 
+from enead.config import ConfigError
 from enead.config.schemas import spec
 from enead.utils.run import RunContext
 from enead.world.scenario import ScenarioSetSettings
@@ -47,13 +48,29 @@ def estimated_flops_per_s(params: dict[str, Any], config: Any) -> float:
     return model.cost.gflops_per_run * 1e9 * rate_hz / (int(params["tune.skip"]) + 1)
 
 
+def check_knobs(settings: Settings, space, zoo) -> None:
+    """The configuration's knob values against the knob space (conf/knobs) and the zoo,
+    before any work: a ConfigError naming the key and what is allowed."""
+    for knob in ("model", "skip", "interpolation"):
+        value = getattr(settings, knob)
+        allowed = (space.knobs if space is not None else {}).get(knob)
+        if allowed is not None and value not in allowed:
+            raise ConfigError(
+                f"tune.{knob} = {value!r} is not in the knob space {space.name!r} "
+                f"(conf/knobs/{space.name}.yaml): allowed {list(allowed)}"
+            )
+    if settings.model not in zoo.models:
+        raise ConfigError(f"tune.model = {settings.model!r}: not a zoo model ({list(zoo.models)})")
+
+
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     from enead.perception.configuration import Configuration, ConfigurationEvaluator
     from enead.world.dataset import build_dataset
 
+    check_knobs(settings, context.shared.get("knobs"), context.shared["perception"])
     levels_count = context.shared["levels"].count
     if settings.level > levels_count:
-        raise ValueError(f"tune.level = {settings.level}: levels are 1..{levels_count}")
+        raise ConfigError(f"tune.level = {settings.level}: levels are 1..{levels_count}")
     world, zoo = context.shared["world"], context.shared["perception"]
     cache_dir = context.cfg.paths.cache_dir
     dataset, _ = build_dataset(

@@ -37,6 +37,13 @@ class AgentSettings:
     )
     exploration: ExplorationSettings = spec(ExplorationSettings(), help="exploration")
     rule: RuleSettings = spec(RuleSettings(), help="the rule driver (warm-up and baseline)")
+    warmup: str = spec(
+        "auto",
+        help="who drives the warm-up frames: the rule driver (it reads the driving env's "
+        "observation), uniformly random allowed actions (any env), or auto: the rule driver "
+        "on the driving env's observation layout, random elsewhere",
+        choices=["auto", "rule", "random"],
+    )
 
     def __post_init__(self) -> None:
         if self.name == "pddpg" and (self.target_penalty or self.actor_regulariser):

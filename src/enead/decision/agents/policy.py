@@ -118,3 +118,34 @@ class PDDPGPolicy(_Exploring):
         scores, flat = action[..., : self.choices], action[..., self.choices :]
         lane = masked_argmax(scores, action_mask)
         return lane, flat.unflatten(-1, (self.choices, self.params)), action
+
+
+class RandomPolicy(nn.Module):
+    """Uniformly random allowed choices and parameters: the warm-up on envs without a rule
+    driver (what cleanrl and torchrl's recipes do before learning starts)."""
+
+    def __init__(self, choices: int, params: int) -> None:
+        super().__init__()
+        self.choices, self.params = choices, params
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        lane = _random_allowed(action_mask)
+        params = torch.rand(lane.shape + (self.choices, self.params)) * 2.0 - 1.0
+        return lane, params
+
+
+class GreedyPolicy(nn.Module):
+    """A policy acting greedily whatever exploration type its caller is under (a loaded
+    policy's contract: the same observation, the same action)."""
+
+    def __init__(self, policy: nn.Module) -> None:
+        super().__init__()
+        self.policy = policy
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        from torchrl.envs.utils import set_exploration_type
+
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            return self.policy(observation, action_mask)
