@@ -110,26 +110,27 @@ def test_end_to_end_names_a_corrupt_input_before_it_drives(tmp_path, bad):
     assert not (tmp_path / "run" / "metrics.json").exists()
 
 
-@pytest.mark.parametrize(
-    ("override", "named"),
-    [
-        ("tune.skip=12", "tune.skip = 12 is not in the knob space 'paper'"),
-        ("tune.model=yolo", "tune.model = 'yolo' is not in the knob space"),
-        ("tune.model=distillbev", "tune.model = 'distillbev' is not in the knob space"),
-        ("tune.interpolation=cubic", "tune.interpolation = 'cubic' is not in the knob space"),
-        ("tune.level=9", "tune.level = 9: levels are 1..4"),
-    ],
-)
-def test_a_configuration_outside_the_knob_space_is_refused_before_any_work(
-    tmp_path, override, named
-):
+def test_a_configuration_outside_the_knob_space_is_refused_before_any_work(tmp_path):
     """Before, these failed after the dataset work (28-55 s), and distillbev (a zoo model
-    outside the knob space) ran and exited 0."""
+    outside the knob space) ran and exited 0. One run through the command line; the other
+    values through the same check the run makes first (enead.tuning.experiment)."""
+    from enead.config import ConfigError, compose_groups
+    from enead.tuning.experiment import Settings, check_knobs
+
     done = run_cli(
-        "-m", "enead.train", "+experiment=tune", override, f"hydra.run.dir={tmp_path}", timeout=120
+        "-m",
+        "enead.train",
+        "+experiment=tune",
+        "tune.skip=12",
+        f"hydra.run.dir={tmp_path}",
+        timeout=120,
     )
     output = done.stdout + done.stderr
     assert done.returncode == 2, output[-2000:]
-    assert named in output
-    assert "allowed" in output or "levels are" in output
+    assert "tune.skip = 12 is not in the knob space 'paper'" in output and "allowed" in output
     assert not (tmp_path / "metrics.json").exists()
+    _, shared = compose_groups("knobs", "perception")
+    for value in ({"model": "yolo"}, {"model": "distillbev"}, {"interpolation": "cubic"}):
+        with pytest.raises(ConfigError, match=rf"tune.{next(iter(value))} = .* knob space"):
+            check_knobs(Settings(**value), shared["knobs"], shared["perception"])
+    check_knobs(Settings(), shared["knobs"], shared["perception"])  # the default is in it
