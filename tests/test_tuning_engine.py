@@ -213,9 +213,9 @@ def test_a_requirement_none_meets_gets_the_paper_fallback_or_the_most_accurate()
     # key: (flops, nds); key 3 is the highest-computation anchor, key 1 the most accurate
     seen = {0: (1.0, 0.50), 1: (4.0, 0.66), 2: (2.0, 0.66), 3: (9.0, 0.60)}
     observations = [(k, {"flops": f, "nds": q}) for k, (f, q) in seen.items()]
-    paper = dictionary_answers(observations, objectives, [0.55, 0.7], highest=3)
+    paper = dictionary_answers(observations, objectives, [0.55, 0.7], 3, "highest_cost")
     assert paper == {0.55: 2, 0.7: 3}  # met: the cheapest meeting it; unmet: the anchor
-    accurate = dictionary_answers(observations, objectives, [0.55, 0.7], 3, "most_accurate")
-    assert accurate == {0.55: 2, 0.7: 2}  # the best NDS (0.66), the cheaper of the two
+    accurate = dictionary_answers(observations, objectives, [0.55, 0.7], highest=3)
+    assert accurate == {0.55: 2, 0.7: 2}  # the default: the best NDS (0.66), the cheaper
     with pytest.raises(TuningError, match="allowed: \\['highest_cost', 'most_accurate'\\]"):
         dictionary_answers(observations, objectives, [0.7], 3, "cheapest")

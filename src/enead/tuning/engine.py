@@ -56,12 +56,13 @@ def dictionary_answers(
     objectives: dict[str, str],
     thresholds: list[float],
     highest: Any,
-    fallback: str = "highest_cost",
+    fallback: str = "most_accurate",
 ) -> dict[float, Any]:
     """The configuration dictionary's rule over (key, values) observations, keys sortable
     (ties: the lower key): per threshold of the quality objective the lowest-cost one that
-    meets it; when none does, ``highest`` (the highest-computation anchor, the paper's rule)
-    or, with ``fallback="most_accurate"``, the best quality observed (ties: lower cost)."""
+    meets it; when none does, the best quality observed (ties: lower cost; the default, the
+    paper's intent) or, with ``fallback="highest_cost"``, ``highest`` (the
+    highest-computation anchor, the paper's literal rule)."""
     if fallback not in FALLBACKS:
         raise TuningError(f"fallback = {fallback!r}; allowed: {list(FALLBACKS)}")
     cost, quality = objectives
@@ -257,11 +258,11 @@ class Instance:
         return [o for o, p in zip(self.history, points, strict=True) if tuple(p) in front]
 
     def dictionary(
-        self, thresholds: list[float], fallback: str = "highest_cost"
+        self, thresholds: list[float], fallback: str = "most_accurate"
     ) -> dict[float, int]:
         """Per threshold of the quality objective: the lowest-cost evaluated configuration that
-        meets it; when none does, the highest-computation configuration (the paper's rule), or
-        the most accurate one evaluated (``fallback="most_accurate"``)."""
+        meets it; when none does, the most accurate one evaluated (the default), or the
+        highest-computation configuration (``fallback="highest_cost"``, the paper's rule)."""
         return dictionary_answers(
             [(o.index, o.values) for o in self.history],
             self.objectives,

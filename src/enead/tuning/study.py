@@ -47,6 +47,11 @@ VARIANT_NAMES = {
     "rank": "meta prior, rank-weighted (meta_weighting: rank)",
 }
 
+# The paper's figures are the paper's rule: an unmet requirement is answered by the
+# highest-computation anchor, so an incumbent's normalised C-C never rises (the recorded
+# study, docs/results/tuning_study, was made so). The sweeper's default is most_accurate.
+FALLBACK = "highest_cost"
+
 
 def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str, Any]:
     """Every configuration on every level: {space, levels: {level: [[flops_per_s, nds]...]}}.
@@ -171,7 +176,7 @@ def normalised_cc(tuner: Instance, values: np.ndarray, thresholds: list[float], 
     history = tuner.history
     tuner.history = history[:upto]
     try:
-        answers = tuner.dictionary(thresholds)
+        answers = tuner.dictionary(thresholds, FALLBACK)
     finally:
         tuner.history = history
     low, high = values[tuner.anchors[0], 0], values[tuner.anchors[1], 0]
@@ -186,7 +191,7 @@ def evaluations_until(
     try:
         for n in range(2, len(history) + 1):
             tuner.history = history[:n]
-            if accept(tuner.dictionary(thresholds)):
+            if accept(tuner.dictionary(thresholds, FALLBACK)):
                 return n
     finally:
         tuner.history = history
@@ -266,6 +271,7 @@ def _exhaustive(values: NDArray, thresholds: list[float]) -> dict[float, int]:
         OBJECTIVES,
         thresholds,
         _anchors(values)[1],
+        FALLBACK,
     )
 
 

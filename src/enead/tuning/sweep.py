@@ -74,7 +74,7 @@ class SweepSettings:
     max_failure_rate: float
     convergence_tolerance: float
     convergence_patience: int
-    fallback: str = "highest_cost"
+    fallback: str = "most_accurate"
     meta_uncertainty: str = "residual"
 
     @classmethod
@@ -118,7 +118,7 @@ class SweepSettings:
             max_failure_rate=rate,
             convergence_tolerance=float(settings.get("convergence_tolerance", 0.0)),
             convergence_patience=int(settings.get("convergence_patience", 5)),
-            fallback=cls._fallback(settings.get("fallback", "highest_cost")),
+            fallback=cls._fallback(settings.get("fallback", "most_accurate")),
             meta_uncertainty=cls._uncertainty(settings.get("meta_uncertainty", "residual")),
         )
 

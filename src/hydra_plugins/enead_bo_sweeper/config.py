@@ -37,9 +37,10 @@ class EneadBOSweeperConf:
     # `convergence_patience` proposals in a row (0 = never: run to max_evals).
     convergence_tolerance: float = 0.0
     convergence_patience: int = 5
-    # A requirement no evaluated configuration meets: highest_cost (the paper: the
-    # highest-computation configuration) | most_accurate (the best quality evaluated).
-    fallback: str = "highest_cost"
+    # A requirement no evaluated configuration meets: most_accurate (default, the owner's
+    # decision: the best quality evaluated, the paper's intent) | highest_cost (the paper's
+    # literal rule: the highest-computation configuration).
+    fallback: str = "most_accurate"
     # Settings that replace the ones above when the app's config has `smoke: true` (EneAD's
     # +smoke=ci): a CI-sized sweep of the same experiment.
     ci: Any = None
