@@ -98,3 +98,13 @@ def test_twenty_hertz_rows_use_their_own_step_length():
     energy = cycle.energy()
     assert energy.duration_s == pytest.approx(2.0)
     assert energy.distance_km == pytest.approx(0.04)
+
+
+def test_a_standing_vehicle_prints_no_negative_zero(tmp_path):
+    """Before, a trace at standstill printed "regenerated -0.000 Wh"."""
+    path = tmp_path / "still.csv"
+    path.write_text("0;0;0\n1;0;0\n2;0;0\n")
+    done = run_cli("-m", "enead.energy", str(path))
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "regenerated    0.000 Wh" in done.stdout
+    assert "-0.0" not in done.stdout

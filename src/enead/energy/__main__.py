@@ -58,11 +58,12 @@ def main(argv: list[str] | None = None) -> int:
         print(json.dumps({"trace": args.trace, **clean}))
         return 0
     print(f"Ene-D of {args.trace} (SUMO electric-vehicle model; {params.source})")
-    print(f"  distance       {summary['distance_km']:.4f} km in {summary['duration_s']:.1f} s")
-    print(f"  consumed       {summary['consumed_wh']:.3f} Wh")
-    print(f"  regenerated    {summary['regenerated_wh']:.3f} Wh")
-    print(f"  net            {summary['net_wh']:.3f} Wh")
-    print(f"  per distance   {summary['kwh_per_100km']:.3f} kWh/100 km")
+    # "z": a value that rounds to zero prints 0.000, not -0.000 (Python >= 3.11)
+    print(f"  distance       {summary['distance_km']:z.4f} km in {summary['duration_s']:.1f} s")
+    print(f"  consumed       {summary['consumed_wh']:z.3f} Wh")
+    print(f"  regenerated    {summary['regenerated_wh']:z.3f} Wh")
+    print(f"  net            {summary['net_wh']:z.3f} Wh")
+    print(f"  per distance   {summary['kwh_per_100km']:z.3f} kWh/100 km")
     return 0
 
 
