@@ -74,6 +74,11 @@ class _Acting(nn.Module):
         self.register_buffer("frames", torch.zeros((), dtype=torch.long))
         self.collapsed = isinstance(agent, PDDPGPolicy)
 
+    @property
+    def own(self) -> nn.Module:
+        """The agent's own policy (the rule driver for the rule agent), without the warm-up."""
+        return self.agent if self.agent is not None else self.rule
+
     def forward(self, observation, action_mask):
         if self.agent is None or (self.rule is not None and self.frames < self.warmup_frames):
             lane, params = self.rule(observation, action_mask)
@@ -155,8 +160,7 @@ def load_policy(path) -> nn.Module:
         **hparams, total_frames=0, frames_per_batch=1, updates_per_frame=0.0, learn_start=1
     )
     module.acting.load_state_dict(state)
-    acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
-    return GreedyPolicy(acting).eval()
+    return GreedyPolicy(module.acting.own).eval()
 
 
 def _warmup_driver(settings, observation_size, choices, params, range_m, accel_scale_mps2):
@@ -445,12 +449,7 @@ class DecisionModule(pl.LightningModule):
     @torch.no_grad()
     def act(self, observation, action_mask) -> tuple[int, Any]:
         """The greedy action for one observation (evaluation)."""
-        from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-        acting = self.acting.agent if self.acting.agent is not None else self.acting.rule
-        with set_exploration_type(ExplorationType.DETERMINISTIC):
-            out = acting(
-                torch.as_tensor(observation, dtype=torch.float32),
-                torch.as_tensor(action_mask),
-            )
+        out = GreedyPolicy(self.acting.own)(
+            torch.as_tensor(observation, dtype=torch.float32), torch.as_tensor(action_mask)
+        )
         return int(out[0]), out[1].numpy()

@@ -75,6 +75,9 @@ def surroundings(
     )
 
 
+_SLOT_LANE, _SLOT_AHEAD = np.array(SLOT_LANE, dtype=float), np.array(SLOT_AHEAD)  # for numba
+
+
 @numba.njit(cache=True)
 def _slots(x, y, length, velocity_x, ego_speed, ego_length, ego_lateral_offset, lane_width):
     """Each box's slot (lane +1 / 0 / -1 x ahead / behind); the nearest along x wins it
@@ -89,8 +92,8 @@ def _slots(x, y, length, velocity_x, ego_speed, ego_length, ego_lateral_offset, 
             index[slot] = i
     gap, relative, lateral = np.empty(6), np.zeros(6), np.empty(6)
     for slot in range(6):
-        ahead = slot % 2 == 0
-        lateral[slot] = (1 - slot // 2) * lane_width
+        ahead = _SLOT_AHEAD[slot]
+        lateral[slot] = _SLOT_LANE[slot] * lane_width
         gap[slot] = np.inf if ahead else -np.inf
         i = index[slot]
         if i < 0:

@@ -15,30 +15,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-# the order of the constants that error_constants() packs and _observe_rows() reads
-CONSTANTS = (
-    "base_logit",
-    "distance_logit",
-    "occlusion_logit",
-    "condition_logit",
-    "error_scale",
-    "translation_m",
-    "translation_per_m",
-    "lateral_ratio",
-    "size_log_std",
-    "yaw_std_rad",
-    "yaw_flip_prob",
-    "velocity_std_mps",
-    "attribute_error_prob",
-    "tp_offset",
-    "tp_quality",
-    "score_noise_std",
-)
-
 
 def error_constants(params, effect: tuple[float, float, float]) -> NDArray:
     """The model's constants for one condition (``effect``: logit offset, error scale, false-
-    positive scale), in the order of CONSTANTS."""
+    positive scale), in the order observe_rows() unpacks them."""
     d, e, s = params.detection, params.errors, params.scores
     logit_offset, error_scale, _ = effect
     return np.array(

@@ -127,12 +127,12 @@ def judged(targets: dict[str, Any], claims: dict[str, Any]) -> dict[str, Any]:
 
 
 LABELS = {
-    "ene_p_reduction_vs_auto": ("Ene-P reduction vs Auto (x)", "ratio"),
-    "dr_increase_vs_auto_pct": ("DR increase vs Auto, steady Ene-D (%)", "pct"),
-    "ttc_r_vs_auto": ("TTC-R, EneAD - Auto (%)", "difference"),
-    "ac_vs_auto": ("AC, EneAD - Auto (m/s^3)", "difference"),
-    "dec_vs_auto": ("DEC, EneAD - Auto (m/s^2)", "difference"),
-    "oracle_gap": ("Ene-P, EneAD / Oracle (x)", "ratio"),
+    "ene_p_reduction_vs_auto": "Ene-P reduction vs Auto (x)",
+    "dr_increase_vs_auto_pct": "DR increase vs Auto, steady Ene-D (%)",
+    "ttc_r_vs_auto": "TTC-R, EneAD - Auto (%)",
+    "ac_vs_auto": "AC, EneAD - Auto (m/s^3)",
+    "dec_vs_auto": "DEC, EneAD - Auto (m/s^2)",
+    "oracle_gap": "Ene-P, EneAD / Oracle (x)",
 }
 
 
@@ -145,7 +145,7 @@ def plot_intervals(path, targets: dict[str, Any]) -> bool:
     import matplotlib.pyplot as plt
 
     panels = []
-    for key, (label, _) in LABELS.items():
+    for key, label in LABELS.items():
         interval = (targets.get(key) or {}).get("interval")
         if not interval:
             continue

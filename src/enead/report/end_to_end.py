@@ -167,6 +167,7 @@ def summarise(root: Path) -> dict[str, Any]:
         "levels": (_load(root / "scenarios" / "metrics.json") or {}).get("levels"),
         "perception_nds_per_true_level": per_level,
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
+        "decision_claims": agent_claims(_jobs(root / "decision")),
         "requirements_met_per_level": _requirements_met(root),
         # the paper's claims, judged by their paired intervals (enead.report.claims)
         "targets": judged(
@@ -469,7 +470,6 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
     root = Path(root)
     summary = summarise(root)
     summary["diagnostics"] = diagnose(root, summary)
-    summary["decision_claims"] = agent_claims(_jobs(root / "decision"))
     summary["stages"] = stages or {}
     figures, tables = root / "figures", root / "tables"
     figures.mkdir(parents=True, exist_ok=True)
@@ -496,7 +496,7 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
     _requirements_section(lines, summary, figures, tables)
     _classifier_section(lines, root, figures)
     _tuning_section(lines, root, figures, tables)
-    _decision_section(lines, root, figures, tables)
+    _decision_section(lines, root, summary, figures, tables)
     text = "\n".join(lines) + "\n"
     write_json_atomic(root / "summary.json", summary)
     tmp = root / ".report.md.tmp"
@@ -979,7 +979,7 @@ def _tuning_section(lines, root, figures, tables) -> None:
         )
 
 
-def _decision_section(lines, root, figures, tables) -> None:
+def _decision_section(lines, root, summary, figures, tables) -> None:
     jobs = _jobs(root / "decision")
     lines += ["## Robust decision: the trained policies on the test routes", ""]
     if not jobs:
@@ -1015,7 +1015,7 @@ def _decision_section(lines, root, figures, tables) -> None:
         )
     lines += _table(header, rows)
     _csv(tables / "decision.csv", header, rows)
-    lines += agent_claims_table(agent_claims(jobs))  # summary.json decision_claims
+    lines += agent_claims_table(summary["decision_claims"])
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
         "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "
