@@ -187,3 +187,37 @@ def test_a_joblib_launcher_job_can_start_processes_of_its_own():
     )
     assert all(before == "loky" for before, _, _ in results)  # the case under test
     assert [(pooled, exitcode) for _, pooled, exitcode in results] == [(3, 0), (3, 0)]
+
+
+def test_smoke_sizes_are_defaults_the_users_own_values_win_over(compose_cfg):
+    """+smoke=ci sizes what the user did not set; an explicit value is kept and validated (it
+    used to be replaced silently: total_frames=-5 trained 600 frames, epochs=0 one epoch)."""
+    from enead.config import ConfigError
+    from enead.train import apply_ci_sizes, load_experiment, validate
+
+    overrides = ["+experiment=classifier", "+smoke=ci", "classifier.epochs=3"]
+    cfg = compose_cfg(*overrides)
+    experiment = load_experiment(cfg.task)
+    apply_ci_sizes(cfg, "classifier", overrides)
+    _, settings = validate(cfg, experiment)
+    assert settings.epochs == 3  # the user's, not the CI's 1
+    assert settings.batch_size == 16  # the CI's, where the user said nothing
+
+    bad = ["+experiment=decision", "+smoke=ci", "decision.training.total_frames=-5"]
+    with pytest.raises(ConfigError, match=r"decision\.training\.total_frames = -5"):
+        train(compose_cfg(*bad), bad)
+
+
+def test_a_config_error_exits_2_with_its_message_and_writes_nothing(tmp_path):
+    run_dir = tmp_path / "run"
+    done = run_cli(
+        "-m",
+        "enead.train",
+        "+experiment=classifier",
+        "+smoke=ci",
+        "classifier.epochs=0",
+        f"hydra.run.dir={run_dir}",
+    )
+    assert done.returncode == 2, done.stderr
+    assert "classifier.epochs = 0" in done.stdout + done.stderr
+    assert not (run_dir / "metrics.json").exists()

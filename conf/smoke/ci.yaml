@@ -1,6 +1,7 @@
 # @package _global_
 # +smoke=ci: any experiment at CI size, a run of at most 2 minutes on 2 cores.
-# ci_sizes.<experiment key> is merged over that experiment's settings at start-up; every
+# ci_sizes.<experiment key> is merged over that experiment's settings at start-up (a key set on
+# the command line keeps the user's value, validated as any other); every
 # experiment must have an entry here (a missing one is a config error, so CI covers it).
 smoke: true
 levels:                 # 2 levels, as the CI tuning; 2 draws per scenario

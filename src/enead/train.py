@@ -18,6 +18,7 @@ from __future__ import annotations
 import importlib
 import logging
 import time
+from collections.abc import Sequence
 from pathlib import Path
 from types import ModuleType
 from typing import Any
@@ -62,8 +63,24 @@ def load_experiment(task: Any) -> ModuleType:
     return module
 
 
-def apply_ci_sizes(cfg: DictConfig, config_key: str) -> None:
-    """With ``+smoke=ci``, merge ``ci_sizes.<config_key>`` over the experiment's settings."""
+def explicit_keys(overrides: Sequence[str], config_key: str) -> list[str]:
+    """The keys under ``config_key`` the command line sets (``decision.x=1``, ``+decision.x=1``)."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    parsed = OverridesParser.create().parse_overrides(list(overrides))
+    return [
+        o.key_or_group
+        for o in parsed
+        if not o.is_delete() and o.key_or_group.startswith(f"{config_key}.")
+    ]
+
+
+def apply_ci_sizes(cfg: DictConfig, config_key: str, overrides: Sequence[str] = ()) -> None:
+    """With ``+smoke=ci``, merge ``ci_sizes.<config_key>`` over the experiment's settings.
+
+    The CI sizes are defaults: a key the command line sets (``overrides``) keeps the user's value,
+    which is then validated like any other.
+    """
     sizes = cfg.get("ci_sizes")
     with open_dict(cfg):
         cfg.pop("ci_sizes", None)
@@ -74,7 +91,10 @@ def apply_ci_sizes(cfg: DictConfig, config_key: str) -> None:
                 f"+smoke=ci has no CI sizes for experiment {config_key!r}: add them under "
                 f"ci_sizes.{config_key} in conf/smoke/ci.yaml"
             )
+        users = {key: OmegaConf.select(cfg, key) for key in explicit_keys(overrides, config_key)}
         cfg[config_key] = OmegaConf.merge(cfg.get(config_key) or {}, sizes[config_key])
+        for key, value in users.items():
+            OmegaConf.update(cfg, key, value, merge=False, force_add=True)
 
 
 def validate(cfg: DictConfig, experiment: ModuleType) -> tuple[dict[str, Any], Any]:
@@ -108,10 +128,14 @@ def validate(cfg: DictConfig, experiment: ModuleType) -> tuple[dict[str, Any], A
     return shared, settings
 
 
-def train(cfg: DictConfig) -> dict[str, float]:
-    """Run the experiment that ``cfg`` selects; returns its sweep metrics."""
+def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> dict[str, float]:
+    """Run the experiment that ``cfg`` selects; returns its sweep metrics.
+
+    ``overrides`` are the command line's (Hydra's ``overrides.task``): under ``+smoke=ci`` they
+    win over the CI sizes.
+    """
     experiment = load_experiment(cfg.get("task"))
-    apply_ci_sizes(cfg, experiment.CONFIG_KEY)
+    apply_ci_sizes(cfg, experiment.CONFIG_KEY, overrides)
     shared, settings = validate(cfg, experiment)
     output_dir = Path(cfg.paths.output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)
@@ -165,8 +189,10 @@ def _in_multirun() -> bool:
 @hydra.main(version_base="1.3", config_path=str(config_dir()), config_name="train")
 def main(cfg: DictConfig) -> dict[str, float]:
     try:
+        from hydra.core.hydra_config import HydraConfig
+
         OmegaConf.resolve(cfg)
-        return train(cfg)
+        return train(cfg, HydraConfig.get().overrides.task)
     except ConfigError as error:
         if _in_multirun():  # this job fails; Hydra goes on with the others
             raise
