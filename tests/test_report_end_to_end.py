@@ -268,11 +268,15 @@ def test_the_levels_section_shows_each_level_with_its_interval_and_tuned_require
     assert end_to_end.summarise(tmp_path)["levels"] == levels
 
 
-def test_the_report_command_refuses_a_folder_without_stages(tmp_path):
+def test_the_report_command_refuses_a_folder_without_stages(tmp_path, capsys):
     from enead.report.__main__ import main
 
-    with pytest.raises(SystemExit, match="holds no stage of a reproduction"):
+    with pytest.raises(SystemExit) as refused:
         main([str(tmp_path)])
-    assert not (tmp_path / "report.md").exists()  # nothing written
-    with pytest.raises(SystemExit, match="is not a folder"):
+    assert refused.value.code == 2  # bad input (docs/cli.md)
+    assert "holds no stage of a reproduction" in capsys.readouterr().err
+    assert list(tmp_path.iterdir()) == []  # nothing written
+    with pytest.raises(SystemExit) as refused:
         main([str(tmp_path / "missing")])
+    assert refused.value.code == 2
+    assert "is not a folder" in capsys.readouterr().err

@@ -136,18 +136,29 @@ def test_json_is_written_whole_with_nan_as_null(tmp_path):
     assert [p.name for p in tmp_path.iterdir()] == ["m.json"]
 
 
-def test_json_gets_the_mode_any_other_output_gets(tmp_path):
-    """metrics.json and summary.json were 0600 (a temporary file's mode) beside 0644 outputs."""
+def test_atomic_outputs_get_the_mode_any_other_output_gets(tmp_path):
+    """metrics.json, summary.json, dictionary.yaml, tables were 0600 (a temporary file's mode)
+    beside 0644 outputs; a failed write leaves neither the file nor its temporary."""
     import os
+
+    from enead.report.table import _atomic_write
+    from enead.utils.run import atomic_target
 
     previous = os.umask(0o022)
     try:
         write_json_atomic(tmp_path / "m.json", {})
+        _atomic_write(tmp_path / "t.md", "| a |\n")
         (tmp_path / "plain.txt").write_text("")
+        with pytest.raises(RuntimeError), atomic_target(tmp_path / "broken.npz") as tmp:
+            assert tmp.suffix == ".npz"
+            tmp.write_text("half")
+            raise RuntimeError("crash mid-write")
     finally:
         os.umask(previous)
-    mode = (tmp_path / "m.json").stat().st_mode & 0o777
-    assert mode == (tmp_path / "plain.txt").stat().st_mode & 0o777 == 0o644
+    for name in ("m.json", "t.md"):
+        mode = (tmp_path / name).stat().st_mode & 0o777
+        assert mode == (tmp_path / "plain.txt").stat().st_mode & 0o777 == 0o644, name
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "plain.txt", "t.md"]
 
 
 def test_sweep_metric_lookup_names_what_is_missing():

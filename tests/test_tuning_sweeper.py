@@ -284,6 +284,8 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
     assert list(tuned_answers(results, 0.8)) == [2]
     assert main([str(results), "--fallback", "most_accurate", "--out", str(out)]) == 0
     assert yaml.safe_load(out.read_text())["instances"][0]["dictionary"] == answers["most_accurate"]
+    (tmp_path / "plain").write_text("")  # the mode open() gives (the file was 0600)
+    assert out.stat().st_mode & 0o777 == (tmp_path / "plain").stat().st_mode & 0o777
     with pytest.raises(SystemExit):
         main([str(tmp_path / "nope.yaml"), "--fallback", "most_accurate", "--out", str(out)])
 

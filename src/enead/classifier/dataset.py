@@ -21,8 +21,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
-import tempfile
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
@@ -34,7 +32,7 @@ import numpy as np
 from enead.config.schemas import VehicleEnergyParams, spec
 from enead.perception.levels import LevelSettings, levels_for
 from enead.perception.zoo import PerceptionConfig
-from enead.utils.run import stream_seed, write_json_atomic
+from enead.utils.run import atomic_target, stream_seed, write_json_atomic
 from enead.world.config import WorldConfig
 from enead.world.dataset import ScenarioRecord, build_dataset
 from enead.world.scenario import ScenarioSetSettings
@@ -192,15 +190,9 @@ def _render_scenario(
         )
         image = corrupt(clean, record.spec.condition, record.spec.severity, image_seed)
         target = out / f"{frame:05d}.png"
-        handle, tmp = tempfile.mkstemp(dir=out, prefix=".", suffix=".png")
-        os.close(handle)
-        try:
-            if not cv2.imwrite(tmp, image[..., ::-1]):
+        with atomic_target(target) as tmp:
+            if not cv2.imwrite(str(tmp), image[..., ::-1]):
                 raise OSError(f"could not write {tmp}")
-            os.replace(tmp, target)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
         entries.append({"frame": frame, "file": target.name, "sha256": _sha256(target)})
     return entries
 

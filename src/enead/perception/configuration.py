@@ -16,8 +16,6 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
-import tempfile
 import zipfile
 from collections import OrderedDict
 from dataclasses import asdict, dataclass
@@ -32,7 +30,7 @@ from enead.energy.perception import ene_p_kwh_per_100km, fp32_equivalent_flops
 from enead.perception.emulator import emulate, ground_truth
 from enead.perception.nds import BOX_FIELDS, Boxes, concat_frames, vehicle_metrics
 from enead.perception.zoo import PerceptionConfig, PerceptionModel
-from enead.utils.run import stream_seed
+from enead.utils.run import atomic_target, stream_seed
 from enead.world.clip import Clip
 from enead.world.dataset import ScenarioRecord
 
@@ -169,15 +167,8 @@ class DetectionCache:
         boxes = emulate(clip, spec.condition, spec.severity, model.emulator, rng)
         self.emulations += 1
         if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            handle, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-            try:
-                with os.fdopen(handle, "wb") as stream:
-                    np.savez(stream, **{f: getattr(boxes, f) for f in BOX_FIELDS})
-                os.replace(tmp, path)
-            finally:
-                if os.path.exists(tmp):
-                    os.remove(tmp)
+            with atomic_target(path) as tmp, tmp.open("wb") as stream:
+                np.savez(stream, **{f: getattr(boxes, f) for f in BOX_FIELDS})
         self._remember(key, boxes)
         return boxes
 

@@ -12,8 +12,6 @@ killed run resumes from its last Lightning checkpoint.
 from __future__ import annotations
 
 import logging
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +28,7 @@ from enead.perception.prediction import (
     clip_tracks,
     samples,
 )
-from enead.utils.run import RunContext
+from enead.utils.run import RunContext, atomic_target
 from enead.world.dataset import build_dataset
 from enead.world.scenario import ScenarioSetSettings
 
@@ -99,15 +97,8 @@ def _loader(feats: np.ndarray, target: np.ndarray, batch: int, shuffle: bool, se
 
 
 def save_weights(net: TrajectoryNet, hidden: int, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=path.parent, suffix=".pt")
-    os.close(handle)
-    try:
+    with atomic_target(path) as tmp:
         torch.save({"state_dict": net.state_dict(), "hidden": hidden}, tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:

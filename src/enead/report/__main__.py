@@ -16,13 +16,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run", help="a reproduction run folder (reports/<run>/)")
     args = parser.parse_args(argv)
     root = Path(args.run)
-    if not root.is_dir():
-        raise SystemExit(f"{root} is not a folder; expected reports/<run>/ of make reproduce")
+    if not root.is_dir():  # bad input: exit 2 (docs/cli.md), as argparse's own errors
+        parser.exit(
+            2, f"error: {root} is not a folder; expected reports/<run>/ of make reproduce\n"
+        )
     stage_folders = [p for p in root.iterdir() if (p / "stage.json").is_file()]
     if not stage_folders:
-        raise SystemExit(
-            f"{root} holds no stage of a reproduction (no <stage>/stage.json): expected "
-            "reports/<run>/ of make reproduce; nothing written"
+        parser.exit(
+            2,
+            f"error: {root} holds no stage of a reproduction (no <stage>/stage.json): expected "
+            "reports/<run>/ of make reproduce; nothing written\n",
         )
     stages_path = root / "stages.json"
     stages = json.loads(stages_path.read_text()) if stages_path.is_file() else None

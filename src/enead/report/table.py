@@ -12,13 +12,13 @@ import csv
 import io
 import json
 import logging
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
+
+from enead.utils.run import atomic_target
 
 log = logging.getLogger(__name__)
 
@@ -41,14 +41,8 @@ def _format(value: Any, column: dict[str, Any]) -> str:
 
 
 def _atomic_write(path: Path, text: str) -> None:
-    handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_target(path) as tmp:
+        tmp.write_text(text)
 
 
 def tabulate(

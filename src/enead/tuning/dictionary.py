@@ -12,6 +12,8 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
+from enead.utils.run import atomic_target
+
 LEVEL_KEY = "level"
 
 
@@ -199,8 +201,6 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
 
 def main(argv: list[str] | None = None) -> int:
     import argparse
-    import os
-    import tempfile
 
     import yaml
 
@@ -220,15 +220,8 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as error:
         parser.exit(2, f"error: {error}\n")
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    handle, tmp = tempfile.mkstemp(dir=out.parent, suffix=".yaml")
-    try:  # written whole or not at all
-        with os.fdopen(handle, "w") as stream:
-            yaml.safe_dump(dictionary, stream, sort_keys=False)
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_target(out) as tmp, tmp.open("w") as stream:  # written whole or not at all
+        yaml.safe_dump(dictionary, stream, sort_keys=False)
     print(f"{out}: {len(dictionary['instances'])} instances, fallback {args.fallback}")
     return 0
 

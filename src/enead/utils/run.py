@@ -102,20 +102,37 @@ def _json_ready(value: Any) -> Any:
     return value
 
 
+@contextlib.contextmanager
+def atomic_target(path: Path, suffix: str | None = None) -> Iterator[Path]:
+    """A temporary file beside ``path`` to write; on success it replaces ``path``, so ``path``
+    is either absent, the old file or complete, never partial; on failure it is removed.
+
+    The file gets the mode ``open()`` would give it under the umask (tempfile makes 0600).
+    ``suffix`` (default: ``path``'s own) keeps writers that go by the extension happy.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, tmp = tempfile.mkstemp(
+        dir=path.parent, prefix=f".{path.name}.", suffix=path.suffix if suffix is None else suffix
+    )
+    os.close(handle)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
 def write_json_atomic(path: Path, data: Any) -> None:
     """Write ``data`` as JSON so that ``path`` is either absent or complete, never partial."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.NamedTemporaryFile(
-        "w", dir=path.parent, prefix=f".{path.name}.", suffix=".tmp", delete=False
-    ) as handle:
+    with atomic_target(path) as tmp, tmp.open("w") as handle:
         json.dump(_json_ready(data), handle, indent=2, sort_keys=False, allow_nan=False)
         handle.write("\n")
         handle.flush()
         os.fsync(handle.fileno())
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(handle.name, 0o666 & ~umask)  # as open() would create it (tempfile: 0600)
-    os.replace(handle.name, path)
 
 
 def lookup_metric(metrics: dict[str, Any], dotted: str) -> float:

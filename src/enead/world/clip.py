@@ -10,7 +10,6 @@ road), yaw is about z. docs/world.md documents every field.
 from __future__ import annotations
 
 import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -18,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from enead.utils.run import atomic_target
 from enead.world.config import SensorConfig
 from enead.world.geometry import occlusion, to_ego_frame
 from enead.world.sim import EgoState, HighwaySimulation, Neighbours
@@ -81,21 +81,14 @@ class Clip:
 
     def save(self, path: Path) -> None:
         """Write atomically: the file is complete or absent."""
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".npz")
-        try:
-            with os.fdopen(handle, "wb") as stream:
-                np.savez(
-                    stream,
-                    format_version=np.array(FORMAT_VERSION),
-                    **{f.name: getattr(self, f.name) for f in fields(self)},
-                )
-                stream.flush()
-                os.fsync(stream.fileno())
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
+        with atomic_target(path) as tmp, tmp.open("wb") as stream:
+            np.savez(
+                stream,
+                format_version=np.array(FORMAT_VERSION),
+                **{f.name: getattr(self, f.name) for f in fields(self)},
+            )
+            stream.flush()
+            os.fsync(stream.fileno())
 
     @classmethod
     def load(cls, path: Path) -> Clip:

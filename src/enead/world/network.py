@@ -7,13 +7,12 @@ cache, atomically, under a name that hashes its inputs and SUMO's version.
 from __future__ import annotations
 
 import hashlib
-import os
 import subprocess
-import tempfile
 import xml.etree.ElementTree as ElementTree
 from functools import cache
 from pathlib import Path
 
+from enead.utils.run import atomic_target
 from enead.utils.sumo import sumo_binary, sumo_environment
 
 DATA = Path(__file__).with_name("data")
@@ -57,10 +56,7 @@ def network_path(lanes: int, lane_width_m: float, cache_dir: Path) -> Path:
     digest.update(" ".join(options).encode())
     target = Path(cache_dir) / "networks" / f"highway_{lanes}l_{digest.hexdigest()[:12]}.net.xml"
     if not target.is_file():
-        target.parent.mkdir(parents=True, exist_ok=True)
-        handle, tmp = tempfile.mkstemp(dir=target.parent, prefix=".building-", suffix=".net.xml")
-        os.close(handle)
-        try:
+        with atomic_target(target, suffix=".net.xml") as tmp:
             done = subprocess.run(
                 [
                     str(sumo_binary("netconvert")),
@@ -70,7 +66,7 @@ def network_path(lanes: int, lane_width_m: float, cache_dir: Path) -> Path:
                     str(PLAIN_XML[1]),
                     *options,
                     "--output-file",
-                    tmp,
+                    str(tmp),
                 ],
                 capture_output=True,
                 text=True,
@@ -79,10 +75,6 @@ def network_path(lanes: int, lane_width_m: float, cache_dir: Path) -> Path:
             )
             if done.returncode != 0:
                 raise SumoStartError(f"netconvert failed: {done.stderr.strip()}")
-            os.replace(tmp, target)
-        finally:
-            if os.path.exists(tmp):
-                os.remove(tmp)
     return target
 
 
