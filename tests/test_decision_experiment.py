@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -35,6 +36,10 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert (tmp_path / "decision.png").is_file()
     frames, updates = metrics["training"]["frames"], metrics["training"]["updates"]
     policy = (tmp_path / "policy.pt").read_bytes()
+    # progress with its total and an ETA reaches train.log (the bar read "Epoch 0/-2 12/--")
+    log = (tmp_path / "train.log").read_text()
+    assert re.search(r"decision training: \d+ / 600 frames \(\d+ %\), .* elapsed, ETA ", log)
+    assert "decision training: 600 / 600 frames (100 %)" in log
 
     # a finished run rerun: its final checkpoint, so no training again, the same network
     same = run(tmp_path)
@@ -44,8 +49,8 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert rerun["training"] == metrics["training"] and rerun["test"] == metrics["test"]
     assert (tmp_path / "policy.pt").read_bytes() == policy
 
-    # +smoke=ci's sizes are merged last, so the larger budget goes into them
-    again = run(tmp_path, "ci_sizes.decision.training.total_frames=1200")
+    # a larger budget set on the command line wins over +smoke=ci's size
+    again = run(tmp_path, "decision.training.total_frames=1200")
     assert again.returncode == 0, again.stderr[-3000:]
     assert "resuming from" in again.stderr + again.stdout
     resumed = json.loads((tmp_path / "metrics.json").read_text())["training"]
@@ -54,6 +59,7 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert resumed["buffer"] > frames
     assert resumed["seconds"] > metrics["training"]["seconds"]  # both runs' training time
     assert [p.name for p in (tmp_path / "checkpoints").glob("last*.ckpt")] == ["last.ckpt"]
+    assert "decision training: 1,200 / 1,200 frames (100 %)" in (tmp_path / "train.log").read_text()
 
 
 def test_an_unknown_agent_lists_the_choices(tmp_path):

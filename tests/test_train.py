@@ -232,3 +232,23 @@ def test_a_config_error_exits_2_with_its_message_and_writes_nothing(tmp_path):
     assert done.returncode == 2, done.stderr
     assert "classifier.epochs = 0" in done.stdout + done.stderr
     assert not (run_dir / "metrics.json").exists()
+
+
+def test_help_is_a_short_page_of_the_schemas_help_texts_units_and_ranges():
+    """--help printed the whole composed config (1,253 lines, the internal `schema` group) and
+    none of the schemas' help texts; now a page per experiment from the spec() metadata."""
+    page = run_cli("-m", "enead.train", "+experiment=decision", "+smoke=ci", "--help")
+    assert page.returncode == 0, page.stderr
+    text = page.stdout
+    assert len(text.splitlines()) < 300
+    assert "decision.training.total_frames = 600  [int, >= 0]" in text  # the CI size, its range
+    assert "environment steps of training" in text  # the schema's help text
+    assert "decision.env.routes.duration_s = 8.0  [float, s," in text  # with its unit
+    assert "agent: enead, pddpg, pdqn, rpdqn, rule" in text  # a group and its options
+    assert "schema:" not in text and "output_root:" not in text  # no config dump
+    assert "--cfg job" in text  # where the full config is
+
+    index = run_cli("-m", "enead.train", "--help")
+    assert index.returncode == 0, index.stderr
+    for name in ("classifier", "decision", "end_to_end", "tune"):
+        assert f"\n  {name} " in index.stdout

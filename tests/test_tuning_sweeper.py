@@ -27,6 +27,10 @@ def test_hydra_discovers_the_sweeper():
 def test_results_resume_and_unique_jobs(tmp_path):
     folder, done = sweep(tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
+    output = done.stdout + done.stderr
+    assert "tuning: 1 / 16 evaluations (6 %)" in output  # k of N, each with an ETA
+    assert "tuning: 16 / 16 evaluations (100 %)" in output and "ETA " in output
+    assert "resuming the sweep" not in output
     results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
     assert [len(i["history"]) for i in results["instances"]] == [8, 8]
     jobs = [h["job"] for i in results["instances"] for h in i["history"]]
@@ -60,6 +64,8 @@ def test_results_resume_and_unique_jobs(tmp_path):
     journal.write_text("\n".join(lines[:5]) + "\n" + lines[5][:10])  # the 6th line cut mid-way
     again, done = sweep(tmp_path)
     assert done.returncode == 0, done.stderr[-3000:]
+    assert "resuming the sweep: 5 evaluations replayed from" in done.stdout + done.stderr
+    assert "tuning: 6 / 16 evaluations" in done.stdout + done.stderr  # goes on from the 5
     resumed = yaml.safe_load((again / "optimization_results.yaml").read_text())
     assert resumed["instances"][0]["dictionary"] == results["instances"][0]["dictionary"]
     assert [h["params"] for i in resumed["instances"] for h in i["history"]] == [

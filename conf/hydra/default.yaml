@@ -8,11 +8,6 @@ job:
   chdir: false
 help:
   app_name: EneAD
-  header: |-
-    EneAD: energy-efficient autonomous driving (adaptive perception, robust decision).
-
-    Usage: python -m enead.train +experiment=NAME [+smoke=ci] [group=option ...] [key=value ...]
-           python -m enead.train -m +experiment=NAME key=a,b        (a multirun sweep)
-  footer: |-
-    Every run writes metrics.json into its run directory (hydra.run.dir=DIR); see docs/metrics.md.
-    Use --hydra-help for Hydra's own options, --info defaults-tree for the composition.
+  # enead.help_page: the experiments, or for +experiment=NAME its groups and every settings key
+  # with its value, unit, range and help text, from the schemas (Hydra's default: the whole config)
+  template: ${enead_help:}

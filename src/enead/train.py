@@ -176,7 +176,15 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> dict[str, float]:
     return returned
 
 
+def _help_page(*, _root_: DictConfig) -> str:
+    from enead.help_page import help_page
+
+    return help_page(_root_)
+
+
 register_schemas()
+if not OmegaConf.has_resolver("enead_help"):  # --help's page (conf/hydra/default.yaml)
+    OmegaConf.register_new_resolver("enead_help", _help_page)
 
 
 def _in_multirun() -> bool:

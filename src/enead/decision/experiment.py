@@ -102,6 +102,42 @@ class EnvFactory:
         return wrapped
 
 
+def _frame_progress():
+    """A Lightning callback: frames of the budget with an ETA, on the terminal and in train.log.
+
+    Lightning's own bar cannot know a collector's length (it read "Epoch 0/-2 12/-- -:--:--").
+    """
+    import pytorch_lightning as pl
+
+    from enead.utils.progress import Progress
+
+    class FrameProgress(pl.Callback):
+        progress: Progress | None = None
+
+        def on_train_start(self, trainer, module) -> None:
+            self.progress = Progress(
+                module.total_frames, "decision training", "frames", initial=module.frames
+            )
+
+        def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
+            shown = {
+                name.removeprefix("train/"): float(value)
+                for name, value in trainer.progress_bar_metrics.items()
+                if name != "train/frames"
+            }
+            self.progress.advance_to(module.frames, **shown)
+
+        def on_train_end(self, trainer, module) -> None:
+            if self.progress is not None:
+                self.progress.close()
+                self.progress = None
+
+        def on_exception(self, trainer, module, exception) -> None:
+            self.on_train_end(trainer, module)  # the bar closes before the traceback
+
+    return FrameProgress()
+
+
 def _trainer(context: RunContext, settings: Settings):
     import warnings
 
@@ -134,11 +170,12 @@ def _trainer(context: RunContext, settings: Settings):
                 # a resumed run keeps writing last.ckpt (Lightning would start last-v1.ckpt
                 # beside the one it resumed from, and a second resume would go back to that)
                 enable_version_counter=False,
-            )
+            ),
+            _frame_progress(),
         ],
         accelerator="cpu",
         devices=1,
-        enable_progress_bar=True,
+        enable_progress_bar=False,  # _frame_progress() shows the frames with their total
         enable_model_summary=False,
         log_every_n_steps=10,
     )

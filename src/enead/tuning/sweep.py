@@ -29,6 +29,7 @@ from enead.tuning.engine import (
     meta_prior,
 )
 from enead.tuning.surrogate import DiscreteSpace
+from enead.utils.progress import Progress
 
 log = logging.getLogger(__name__)
 
@@ -247,6 +248,7 @@ class TuningSweep:
         configurations = s.space.configurations()
         job = self.journal.next_job
         estimates, results = [], []
+        progress = self._progress(min(s.max_evals, len(configurations)))
         for number, instance_overrides in enumerate(s.instances):
             transfer = s.meta and s.method == "bo"
             rank = transfer and s.meta_weighting == "rank"
@@ -294,6 +296,7 @@ class TuningSweep:
                     self._record(tuner, entry)
                     self.journal.append(entry)
                     history.append(entry)
+                    progress.advance(1, level=number + 1, job=entry["job"], status=entry["status"])
                 failures = sum(e["status"] != "ok" for e in history)
                 if failures > s.max_failure_rate * max(len(history), 1) and len(history) >= 4:
                     raise TuningError(
@@ -301,6 +304,7 @@ class TuningSweep:
                         f"more than max_failure_rate = {s.max_failure_rate}; last error: "
                         f"{next(e['error'] for e in reversed(history) if e['status'] != 'ok')}"
                     )
+            progress.total -= max(min(s.max_evals, len(configurations)) - len(history), 0)
             estimates.append(tuner.function_estimate())
             results.append(
                 self._instance_result(number, instance_overrides, tuner, history, configurations)
@@ -308,8 +312,32 @@ class TuningSweep:
             self._write(
                 results
             )  # after every instance: a long sweep's finished levels are readable
-
+        progress.close()
         return {"instances": results}
+
+    def _progress(self, per_instance: int) -> Progress:
+        """k of N evaluations with an ETA, a log line each; a resumed sweep says what it replayed.
+
+        N is the budget (instances x max_evals); an instance that converges early takes its
+        unused evaluations off N.
+        """
+        replayed = self.journal.entries
+        if replayed:
+            log.info(
+                "resuming the sweep: %d evaluations replayed from %s (%d failed), not rerun",
+                len(replayed),
+                self.journal.path,
+                sum(e["status"] != "ok" for e in replayed),
+            )
+        return Progress(
+            per_instance * len(self.settings.instances),
+            "tuning",
+            "evaluations",
+            initial=len(replayed),
+            log_every_s=0.0,
+            logger=log,
+            bar=False,  # the jobs' own output goes to the terminal between the lines
+        )
 
     def _entry(
         self, number: int, pick: int, job: int, overrides: list[str], ret: Any
