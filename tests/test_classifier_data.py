@@ -257,6 +257,13 @@ def test_dataset_build_labels_by_kind_and_regenerates_exactly_a_changed_scenario
     again, stats = build_image_dataset(*args)
     assert stats["rendered"] == 1 and victim.read_bytes() == original
     assert again.scenarios == manifest.scenarios
+    # Interrupted before the manifest is written (it is written last): the finished scenarios'
+    # images are reused once their checksums are verified; a changed one is rendered again.
+    manifest.path.unlink()
+    victim.write_bytes(b"not a png")
+    resumed, stats = build_image_dataset(*args)
+    assert stats["rendered"] == 1 and stats["reused"] == n - 1
+    assert resumed.scenarios == manifest.scenarios and victim.read_bytes() == original
 
 
 def test_a_manifests_checksums_are_verified_not_trusted(tmp_path):

@@ -42,6 +42,7 @@ log = logging.getLogger(__name__)
 MANIFEST_FORMAT = 1
 MANIFEST_KIND = "enead-classifier-images"
 IMAGE_VERSION = 2  # bump when rendering or corruption changes: a fresh cache folder is used
+SCENARIO_IMAGES = "images.json"  # per scenario folder: its images and their sha256, written last
 
 
 class ImageDataError(ValueError):
@@ -194,7 +195,22 @@ def _render_scenario(
             if not cv2.imwrite(str(tmp), image[..., ::-1]):
                 raise OSError(f"could not write {tmp}")
         entries.append({"frame": frame, "file": target.name, "sha256": _sha256(target)})
+    # written last: a stage interrupted after this scenario reuses its images (verified)
+    write_json_atomic(out / SCENARIO_IMAGES, {"images": entries})
     return entries
+
+
+def _finished_scenario(folder: Path, key: str) -> dict[str, Any] | None:
+    """A scenario's images as an interrupted build left them (its SCENARIO_IMAGES record),
+    or None; the caller verifies their checksums before it reuses them."""
+    record = folder / "images" / key / SCENARIO_IMAGES
+    try:
+        images = json.loads(record.read_text())["images"]
+        for image in images:
+            image["file"] = f"images/{key}/{image['file']}"
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return {"images": images}
 
 
 def _valid_images(folder: Path, scenario: dict[str, Any]) -> bool:
@@ -270,7 +286,7 @@ def build_image_dataset(
             **score,
             "level": level,
         }
-        old = previous.get(scenario_key)
+        old = previous.get(scenario_key) or _finished_scenario(folder, scenario_key)
         if old is not None and _valid_images(folder, old):
             entry["images"] = old["images"]
         else:
