@@ -22,16 +22,20 @@ def available() -> list[str]:
     return sorted(p.stem for p in sweeps_dir().glob("*.yaml"))
 
 
+class RecipeError(ValueError):
+    """An unknown recipe name or a malformed recipe file (bad input: exit 2)."""
+
+
 def command(name: str, extra: list[str]) -> list[str]:
     path = sweeps_dir() / f"{name}.yaml"
     if not path.is_file():
-        raise SystemExit(
+        raise RecipeError(
             f"no sweep {name!r} in {sweeps_dir()}; available: {', '.join(available())}"
         )
     recipe = OmegaConf.load(path)
     unknown = set(recipe) - {"experiment", "overrides"}
     if unknown or "experiment" not in recipe:
-        raise SystemExit(
+        raise RecipeError(
             f"{path}: a recipe has 'experiment' and optional 'overrides' keys only"
             + (f" (unknown: {sorted(unknown)})" if unknown else "")
         )
@@ -61,7 +65,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.name is None:
         print("sweeps: " + ", ".join(available()))
         return 0
-    cmd = command(args.name, args.overrides)
+    try:
+        cmd = command(args.name, args.overrides)
+    except RecipeError as error:
+        parser.exit(2, f"error: {error}\n")
     print(shlex.join(["python", *cmd[1:]]), flush=True)
     if args.print:
         return 0
