@@ -10,6 +10,7 @@ from enead.sweep import available as available_sweeps
 from enead.train import available_experiments
 
 from .conftest import run_cli
+from .metrics_doc import undocumented
 
 # experiments and recipes that drive with earlier stages' outputs (policies, classifier,
 # dictionary): test_reproduce runs them with those; here they must name what is missing
@@ -30,6 +31,8 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["smoke"] is True and metrics["experiment"]
+    # docs/metrics.md lists every key the run writes (the classifier wrote 7 it did not)
+    assert not undocumented(metrics, name), f"written but not in docs/metrics.md ({name})"
 
 
 # recipes of many jobs (decision_agents: 5 agents x 3 seeds) take minutes even at CI size
@@ -56,7 +59,7 @@ def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
 
 def test_unknown_sweep_lists_the_recipes():
     done = run_cli("-m", "enead.sweep", "nope")
-    assert done.returncode != 0 and "available: " in done.stderr
+    assert done.returncode == 2 and "available: " in done.stderr  # bad input (docs/cli.md)
 
 
 @pytest.mark.parametrize(

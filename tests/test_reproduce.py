@@ -8,21 +8,7 @@ from pathlib import Path
 
 from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
 
-from .conftest import REPO
-
-
-def summary_keys() -> list[str]:
-    """The keys docs/metrics.md documents for summary.json."""
-    text = (REPO / "docs" / "metrics.md").read_text()
-    section = re.split(r"^## ", text, flags=re.M)
-    (summary,) = [s for s in section if s.startswith("summary.json")]
-    keys = []
-    for row in re.findall(r"^\| (`[^|]+)\|", summary, flags=re.M):
-        first, *more = re.findall(r"`([^`]+)`", row)
-        keys.append(first)
-        parent = first.rsplit(".", 1)[0]
-        keys += [parent + t if t.startswith(".") else t for t in more]
-    return keys
+from .metrics_doc import undocumented, unwritten
 
 
 def test_the_whole_pipeline_runs_hands_on_its_outputs_caches_and_reports(tmp_path, capsys):
@@ -75,10 +61,10 @@ def test_the_whole_pipeline_runs_hands_on_its_outputs_caches_and_reports(tmp_pat
     }
     # the report: summary.json with every documented key, each framework and band
     summary = json.loads((run / "summary.json").read_text())
-    from .test_train import has_key
-
-    missing = [k for k in summary_keys() if not has_key(summary, k)]
+    missing = unwritten(summary, "summary.json")
     assert not missing, f"documented in docs/metrics.md but not in summary.json: {missing}"
+    extra = undocumented(summary, "summary.json")
+    assert not extra, f"in summary.json but not documented in docs/metrics.md: {extra}"
     assert list(summary["frameworks"]) == list(FRAMEWORKS)
     auto, ours = summary["frameworks"]["auto"], summary["frameworks"]["enead"]
     for band, ratio in summary["ene_p_reduction_vs_auto"].items():

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import re
 from pathlib import Path
 
 import pytest
@@ -18,42 +17,17 @@ from enead.utils.run import (
     write_json_atomic,
 )
 
-from .conftest import REPO, run_cli
-
-
-def documented_keys(experiment: str) -> list[str]:
-    """Keys listed in docs/metrics.md for every experiment and for ``experiment``."""
-    text = (REPO / "docs" / "metrics.md").read_text()
-    sections = re.split(r"^## ", text, flags=re.M)
-    keys = []
-    for section in sections[1:]:
-        title = section.splitlines()[0].strip()
-        if title in ("Every experiment", experiment):
-            keys += re.findall(r"^\| `([^`]+)` \|", section, flags=re.M)
-    return keys
-
-
-def has_key(metrics: dict, dotted: str) -> bool:
-    nodes = [metrics]
-    for part in dotted.split("."):
-        nodes = [
-            child
-            for node in nodes
-            if isinstance(node, dict)
-            for name, child in node.items()
-            if part.startswith("<") or name == part
-        ]
-    return bool(nodes)
+from .conftest import run_cli
+from .metrics_doc import documented_patterns, undocumented, unwritten
 
 
 def test_metrics_json_has_every_documented_key(compose_cfg):
     cfg = compose_cfg("+experiment=energy_budget", "+smoke=ci")
     returned = train(cfg)
     metrics = json.loads((Path(cfg.paths.output_dir) / "metrics.json").read_text())
-    keys = documented_keys("energy_budget")
-    assert len(keys) > 10
-    missing = [key for key in keys if not has_key(metrics, key)]
-    assert not missing, f"documented in docs/metrics.md but not written: {missing}"
+    assert len(documented_patterns("energy_budget")) > 10
+    assert not unwritten(metrics, "energy_budget"), "documented in docs/metrics.md, not written"
+    assert not undocumented(metrics, "energy_budget"), "written, not in docs/metrics.md"
     assert returned == {
         "loads.bevfusion_20hz.dr_km_per_kwh": metrics["loads"]["bevfusion_20hz"]["dr_km_per_kwh"]
     }
