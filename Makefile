@@ -5,9 +5,12 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.enead-installed
-# pytest's own worker count stays 1: libsumo holds one simulation per process and the
-# machines have 2 cores; parallelism lives inside the experiments.
-PYTEST := $(PY) -m pytest
+# The suite runs on both cores (pytest-xdist, 2 worker processes: libsumo's one simulation per
+# process holds); --dist loadfile keeps a test file on one worker, so its module fixtures are
+# built once. `PYTEST_WORKERS=0 make test` runs it in one process.
+PYTEST_WORKERS ?= 2
+PYTEST := $(PY) -m pytest -n $(PYTEST_WORKERS) --dist loadfile
+PYTEST_ONE := $(PY) -m pytest  # benchmarks: pytest-benchmark turns itself off under xdist
 
 .DEFAULT_GOAL := help
 .PHONY: help install lock lint test test-full smoke bench reproduce reproduce-full reproduce-smoke clean
@@ -48,7 +51,7 @@ smoke: $(STAMP) ## Every experiment at CI size (+smoke=ci)
 	$(PYTEST) tests/test_experiments_smoke.py
 
 bench: $(STAMP) ## Performance benchmarks (figures go to docs/performance.md by hand, with the command)
-	$(PYTEST) -m benchmark --benchmark-only --benchmark-columns=min,median,mean,rounds
+	$(PYTEST_ONE) -m benchmark --benchmark-only --benchmark-columns=min,median,mean,rounds
 
 reproduce: $(STAMP) ## The whole EneAD pipeline on the embedded world -> reports/default/report.md
 	$(PY) -m enead.reproduce

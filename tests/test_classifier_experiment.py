@@ -10,7 +10,7 @@ from omegaconf import OmegaConf
 from enead.report.table import tabulate
 
 from .conftest import run_cli
-from .test_train import documented_keys, has_key
+from .metrics_doc import documented_patterns, undocumented, unwritten
 
 
 def run_smoke(run_dir, *overrides):
@@ -36,10 +36,9 @@ def smoke_run(tmp_path_factory):
 def test_metrics_json_has_every_documented_key(smoke_run):
     run_dir, _ = smoke_run
     metrics = json.loads((run_dir / "metrics.json").read_text())
-    keys = documented_keys("classifier")
-    assert len(keys) > 20
-    missing = [key for key in keys if not has_key(metrics, key)]
-    assert not missing, f"documented in docs/metrics.md but not written: {missing}"
+    assert len(documented_patterns("classifier")) > 20
+    assert not unwritten(metrics, "classifier"), "documented in docs/metrics.md, not written"
+    assert not undocumented(metrics, "classifier"), "written, not in docs/metrics.md"
     k = metrics["levels"]
     matrix = metrics["test"]["confusion_matrix"]
     assert len(matrix) == k and sum(map(sum, matrix)) == metrics["dataset"]["test_images"]

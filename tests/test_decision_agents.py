@@ -121,21 +121,22 @@ def test_the_spaces_are_checked_with_a_clear_message():
 
 
 @pytest.mark.parametrize(
-    ("agent", "floor"),
+    ("agent", "floor", "frames"),
     [
-        ({"name": "enead", "target_penalty": 0.4}, 0.9),
-        pytest.param({"name": "pdqn"}, 0.9, marks=pytest.mark.slow),
-        pytest.param({"name": "pddpg"}, 0.8, marks=pytest.mark.slow),
+        # EneAD's greedy return: 0.991 after 2,000 frames, 0.994 after 4,000 (dev-2c, 2026-12-18)
+        ({"name": "enead", "target_penalty": 0.4}, 0.9, 2000),
+        pytest.param({"name": "pdqn"}, 0.9, 4000, marks=pytest.mark.slow),
+        pytest.param({"name": "pddpg"}, 0.8, 4000, marks=pytest.mark.slow),
     ],
 )
-def test_agents_learn_a_second_parameterized_task(agent, floor):
+def test_agents_learn_a_second_parameterized_task(agent, floor, frames):
     random = np.mean(
         [
             (1 - (np.random.uniform(-1, 1) - np.random.uniform(-1, 1)) ** 2) * 0.5 - 0.25
             for _ in range(2000)
         ]
     )
-    module = train(agent, frames=4000)
+    module = train(agent, frames=frames)
     achieved = greedy_return(module)
     assert achieved > floor > random + 0.5, (achieved, random)
 

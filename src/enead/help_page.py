@@ -9,13 +9,16 @@ experiment's ``Settings`` dataclass. ``train.py`` installs it as ``hydra.help.te
 
 from __future__ import annotations
 
+import ast
 import copy
 import dataclasses
 import importlib
+import importlib.util
 import re
 import textwrap
 import typing
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
@@ -60,13 +63,21 @@ def _experiment_module(task: str) -> Any:
     return importlib.import_module(task)
 
 
+def _docstring(task: str) -> str | None:
+    """A module's docstring read from its source, not imported (the index page stays fast:
+    importing every experiment loads torch, Lightning and torchrl, about 15 s here)."""
+    spec = importlib.util.find_spec(task)
+    if spec is None or spec.origin is None:
+        return None
+    return ast.get_docstring(ast.parse(Path(spec.origin).read_text()))
+
+
 def _experiments() -> list[tuple[str, str]]:
     """(name, what it does) of each conf/experiment/NAME.yaml, from its module's docstring."""
     rows = []
     for path in sorted((config_dir() / "experiment").glob("*.yaml")):
         task = OmegaConf.load(path).get("task")
-        doc = _first_paragraph(_experiment_module(task).__doc__) if task else ""
-        rows.append((path.stem, doc))
+        rows.append((path.stem, _first_paragraph(_docstring(task)) if task else ""))
     return rows
 
 
