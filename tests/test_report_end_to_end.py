@@ -7,7 +7,8 @@ import json
 
 import pytest
 
-from enead.report.end_to_end import summarise, write_report
+from enead.report.end_to_end import write_report
+from enead.report.summary import summarise
 
 
 def metrics(name: str, ene_p: float, ene_d: float, ttc_r: float = 1.0) -> dict:
@@ -235,10 +236,11 @@ def test_no_why_section_when_every_claim_holds(tmp_path):
 def test_the_band_figure_has_a_visible_panel_for_every_metric(tmp_path):
     """Every column of the end-to-end table but the episode count gets its own panel (a
     fixed 2 x 4 grid once dropped the in-loop NDS and blanked DEC's panel)."""
-    from enead.report.end_to_end import COLUMNS, _bar_charts
+    from enead.report.figures import bar_charts
+    from enead.report.summary import COLUMNS
 
     frameworks = {"auto": {"low": {k: 1.0 for k, _, _ in COLUMNS}}}
-    titles = _bar_charts(tmp_path / "bands.png", frameworks)
+    titles = bar_charts(tmp_path / "bands.png", frameworks)
     assert titles == [header for key, header, _ in COLUMNS if key != "episodes"]
     assert (tmp_path / "bands.png").stat().st_size > 10_000
 
@@ -246,7 +248,7 @@ def test_the_band_figure_has_a_visible_panel_for_every_metric(tmp_path):
 def test_the_levels_section_shows_each_level_with_its_interval_and_tuned_requirements(tmp_path):
     import json
 
-    from enead.report import end_to_end
+    from enead.report.stage_sections import levels_section
 
     (tmp_path / "scenarios").mkdir()
     levels = {
@@ -260,12 +262,12 @@ def test_the_levels_section_shows_each_level_with_its_interval_and_tuned_require
     }  # fmt: skip
     (tmp_path / "scenarios" / "metrics.json").write_text(json.dumps({"levels": levels}))
     lines: list[str] = []
-    end_to_end._levels_section(lines, tmp_path)
+    levels_section(lines, tmp_path)
     text = "\n".join(lines)
     assert "0.960 of the scenarios keep their level" in text
     assert "| 1 | clear/0, rain/1 | 30 | 0.550 [0.540, 0.560] | - |" in text
     assert "| 2 | fog/3 | 10 | 0.300 [-, -] | - |" in text  # no tuning stage: no count
-    assert end_to_end.summarise(tmp_path)["levels"] == levels
+    assert summarise(tmp_path)["levels"] == levels
 
 
 def test_the_report_command_refuses_a_folder_without_stages(tmp_path, capsys):

@@ -13,7 +13,8 @@ from scipy import stats
 from enead.decision.metrics import summarise as pool_episodes
 from enead.report import intervals
 from enead.report.claims import interval_claims
-from enead.report.end_to_end import PAPER, summarise, write_report
+from enead.report.end_to_end import write_report
+from enead.report.summary import PAPER, summarise
 
 KNOBS = {"model": "bevfusion_e", "skip": 0, "interpolation": "linear"}
 
@@ -218,9 +219,9 @@ def test_agents_are_compared_route_by_route_in_the_decision_section(tmp_path):
         }
         (folder / "metrics.json").write_text(json.dumps(job))
     from enead.report.claims import agent_claims
-    from enead.report.end_to_end import _jobs
+    from enead.report.summary import load_jobs
 
-    claims = agent_claims(_jobs(tmp_path / "decision"))["rpdqn"]
+    claims = agent_claims(load_jobs(tmp_path / "decision"))["rpdqn"]
     assert claims["ttc_r"]["verdict"] == "met" and claims["ttc_r"]["pairs"] == 30
     assert claims["vel"]["verdict"] == "met"  # the same speeds: within 5 %
     assert claims["collision_share"]["verdict"] == "not distinguishable"
