@@ -344,3 +344,11 @@ def test_in_loop_accuracy_counts_classifications_against_true_levels():
     assert result["safe_rate_per_true_level"] == {"1": 1.0, "2": 0.5}
     assert result["switches_per_km_per_true_level"] == {"1": 2.0, "2": 4.0}
     assert in_loop_accuracy([{"level": 1, "predictions": {}}]) is None
+
+
+def test_the_framework_list_is_the_framework_config_group():
+    from enead.config import config_dir
+    from enead.pipeline import FRAMEWORKS
+
+    assert sorted(FRAMEWORKS) == sorted(p.stem for p in (config_dir() / "framework").glob("*.yaml"))
+    assert FRAMEWORKS[-2:] == ("enead", "oracle")  # EneAD and its Oracle after the baselines

@@ -282,3 +282,18 @@ def test_the_report_command_refuses_a_folder_without_stages(tmp_path, capsys):
         main([str(tmp_path / "missing")])
     assert refused.value.code == 2
     assert "is not a folder" in capsys.readouterr().err
+
+
+def test_an_episodes_time_and_frames_come_from_its_own_record():
+    """The report restated the env's 0.1 s decision period and two frames a step; a run at
+    another period (decision.env.decision_period_s) read its time and FLOPs per frame wrong."""
+    from enead.report.summary import configuration_time, gflops_per_frame
+
+    knobs = {"model": "sparsebev", "skip": 1, "interpolation": "linear"}
+    slow = {"steps": 100, "configuration": knobs, "level_timeline": [], "perception_flops": 8.04e11}
+    slow.update(step_s=0.2, frames_per_step=4)
+    assert configuration_time(slow) == {"sparsebev skip 1 linear": pytest.approx(20.0)}
+    assert gflops_per_frame([slow]) == pytest.approx(804.0 / 401)  # 100 x 4 frames + the reset's
+    legacy = {k: v for k, v in slow.items() if k not in ("step_s", "frames_per_step")}
+    assert configuration_time(legacy) == {"sparsebev skip 1 linear": pytest.approx(10.0)}
+    assert gflops_per_frame([legacy]) == pytest.approx(804.0 / 201)

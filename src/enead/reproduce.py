@@ -28,6 +28,7 @@ from pathlib import Path
 
 from enead import __version__
 from enead.config import config_dir, sweeps_dir
+from enead.pipeline import FRAMEWORKS
 
 
 @dataclass(frozen=True)
@@ -60,7 +61,6 @@ class Stage:
 DICTIONARY = "tuning/dictionary.yaml"
 # the one difficulty-level artefact (enead.perception.levels): every later stage reads it
 LEVELS = ("levels.file", "scenarios/levels.json")
-FRAMEWORKS = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
 REQUIREMENTS = tuple(f"A{i}" for i in range(1, 9))
 _END_TO_END_INPUTS = (
     LEVELS,

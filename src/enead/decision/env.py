@@ -703,6 +703,8 @@ class DrivingEnv(gym.Env):
                 classifier_flops=self.level_source.flops if self.level_source else 0.0,
                 scored=episode.scored() if settings.perception.score_nds else None,
                 kinetic_wh=kinetic_j / 3600.0,
+                step_s=self.period_s,
+                frames_per_step=self.frames_per_step,
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info

@@ -95,10 +95,14 @@ class EpisodeMetrics:
         classifier_flops: float = 0.0,
         scored: tuple[Boxes, Boxes, int] | None = None,
         kinetic_wh: float | None = None,
+        step_s: float | None = None,
+        frames_per_step: int | None = None,
     ) -> dict[str, Any]:
         """The episode's record; ``perception_flops`` includes ``classifier_flops``;
         ``scored``: (truth, perceived, frames) of every frame (perception.score_nds), kept
-        under SCORED for the pooled aggregate and scored here on its own."""
+        under SCORED for the pooled aggregate and scored here on its own; ``step_s`` and
+        ``frames_per_step``: the env's decision period and perception frames per step, so
+        that a record's steps convert to time and frames without restating the env."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
         raw["classifier_flops"] = classifier_flops
         raw["kinetic_wh"] = kinetic_wh  # the change of the ego's kinetic energy, end - start
@@ -114,6 +118,8 @@ class EpisodeMetrics:
             "configuration": asdict(self.configuration) if self.configuration else None,
             "level": self.level,
             "lane_changes": self.lane_changes,
+            "step_s": step_s,
+            "frames_per_step": frames_per_step,
             "collision": self.collision,
             "level_timeline": self.level_timeline,
             "predictions": {str(k): v for k, v in sorted(self.predictions.items())},

@@ -9,3 +9,7 @@
 
 The report that puts the frameworks side by side is :mod:`enead.report.end_to_end`.
 """
+
+# The compared frameworks (config group framework/), in the order the reproduction runs them
+# and the report shows them: the paper's baselines, then EneAD and its Oracle.
+FRAMEWORKS = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")

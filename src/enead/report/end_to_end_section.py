@@ -17,7 +17,6 @@ from enead.report.markdown import write_csv as _csv
 from enead.report.summary import (
     BANDS,
     COLUMNS,
-    DECISION_STEP_S,
     configuration_time,
     framework_rank,
     gflops_per_frame,
@@ -288,7 +287,7 @@ def _energy_breakdown(lines, jobs) -> None:
         episodes = jobs[name]["episodes"]
         seconds: dict[str, float] = {}
         for episode in episodes:
-            for label, value in configuration_time(episode, DECISION_STEP_S).items():
+            for label, value in configuration_time(episode).items():
                 seconds[label] = seconds.get(label, 0.0) + value
         total = sum(seconds.values()) or 1.0
         shares = ", ".join(

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from enead.energy.perception import driving_range_km_per_kwh
+from enead.pipeline import FRAMEWORKS
 from enead.report.claims import (
     agent_claims,
     interval_claims,
@@ -17,7 +18,9 @@ from enead.report.claims import (
 )
 
 BANDS = ("low", "medium", "high", "overall")
-DECISION_STEP_S = 0.1  # the env's decision period: two 20 Hz perception frames per step
+# An episode record carries its env's decision period and frames per step; records written
+# before 2026-12-18 do not, and their runs used the env's default (0.1 s, two 20 Hz frames).
+LEGACY_STEP_S, LEGACY_FRAMES_PER_STEP = 0.1, 2
 METRIC_KEYS = (
     "ene_p",
     "ene_d",
@@ -47,7 +50,6 @@ COLUMNS = (  # (key, header, format)
     ("perception_nds", "perception NDS (scored in the loop)", ".3f"),
     ("episodes", "episodes", "d"),
 )
-FRAMEWORK_ORDER = ("auto", "sparse", "quantize", "distill", "ecofusion", "enead", "oracle")
 PAPER = {
     "ene_p_reduction_vs_auto": (1.9, 3.5),
     "dr_increase_vs_auto_pct": (3.9, 8.5),
@@ -217,7 +219,7 @@ def diagnose(root: Path, summary: dict[str, Any]) -> dict[str, Any]:
 
 def gflops_per_frame(episodes: list[dict[str, Any]]) -> float | None:
     """FP32-equivalent GFLOPs per 20 Hz frame over ``episodes`` (classifier included)."""
-    frames = sum(e["steps"] * 2 + 1 for e in episodes)  # two frames a step, plus the reset's
+    frames = sum(e["steps"] * frames_per_step(e) + 1 for e in episodes)  # + the reset's frame
     return sum(e["perception_flops"] for e in episodes) / frames / 1e9 if frames else None
 
 
@@ -226,7 +228,7 @@ def _time_share_at_levels(episodes: list[dict[str, Any]], levels: set[str]) -> d
     ``levels``, from the episodes' level timelines (None where no episode has one)."""
     at, total = {}, {}
     for episode in episodes:
-        seconds = _level_time(episode, DECISION_STEP_S)
+        seconds = _level_time(episode)
         if not seconds:
             continue
         for band in (episode["band"], "overall"):
@@ -272,7 +274,7 @@ def tuned_requirements_met(root: Path) -> dict[str, Any]:
 
 
 def framework_rank(name: str) -> tuple[int, str]:
-    order = FRAMEWORK_ORDER.index(name) if name in FRAMEWORK_ORDER else len(FRAMEWORK_ORDER)
+    order = FRAMEWORKS.index(name) if name in FRAMEWORKS else len(FRAMEWORKS)
     return order, name
 
 
@@ -332,31 +334,41 @@ def _range_claim(measured: list, low: float, high: float) -> dict[str, Any]:
 # -- the episodes' level timelines ------------------------------------------------------
 
 
-def _timeline_seconds(episode: dict[str, Any], step_s: float, key) -> dict[str, float]:
+def step_s(episode: dict[str, Any]) -> float:
+    """The decision period an episode was driven at (its record's, else the legacy one)."""
+    return episode.get("step_s") or LEGACY_STEP_S
+
+
+def frames_per_step(episode: dict[str, Any]) -> int:
+    """Perception frames per decision step of an episode (its record's, else the legacy 2)."""
+    return episode.get("frames_per_step") or LEGACY_FRAMES_PER_STEP
+
+
+def _timeline_seconds(episode: dict[str, Any], key) -> dict[str, float]:
     """Seconds of an episode per ``key(level, knobs)`` of its level timeline's segments
     ({} without a timeline)."""
     timeline = episode.get("level_timeline") or []
     if not timeline:
         return {}
     start = timeline[0][0]
-    times = [t - start for t, *_ in timeline] + [episode["steps"] * step_s]
+    times = [t - start for t, *_ in timeline] + [episode["steps"] * step_s(episode)]
     out: dict[str, float] = {}
     for (_, level, knobs), begin, end in zip(timeline, times, times[1:], strict=False):
         out[key(level, knobs)] = out.get(key(level, knobs), 0.0) + max(0.0, end - begin)
     return out
 
 
-def configuration_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+def configuration_time(episode: dict[str, Any]) -> dict[str, float]:
     """Seconds of an episode spent in each configuration ("model/skip/interpolation")."""
 
     def label(knobs):
         return "none" if knobs is None else "{model} skip {skip} {interpolation}".format(**knobs)
 
-    return _timeline_seconds(episode, step_s, lambda _, knobs: label(knobs)) or {
-        label(episode["configuration"]): episode["steps"] * step_s
+    return _timeline_seconds(episode, lambda _, knobs: label(knobs)) or {
+        label(episode["configuration"]): episode["steps"] * step_s(episode)
     }
 
 
-def _level_time(episode: dict[str, Any], step_s: float) -> dict[str, float]:
+def _level_time(episode: dict[str, Any]) -> dict[str, float]:
     """Seconds of an episode at each level its timeline picked ({} without a timeline)."""
-    return _timeline_seconds(episode, step_s, lambda level, _: str(level))
+    return _timeline_seconds(episode, lambda level, _: str(level))
