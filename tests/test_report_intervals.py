@@ -181,7 +181,10 @@ def test_the_report_judges_each_claim_by_its_interval(tmp_path):
     for name, episodes in runs.items():
         folder = tmp_path / "end_to_end" / name
         folder.mkdir(parents=True)
-        (folder / "metrics.json").write_text(json.dumps(framework(name, episodes)))
+        job = framework(name, episodes)
+        if name == "enead":  # the classifier in the loop near chance (the recorded run: 31 %)
+            job["in_loop_classifier"] = {"accuracy": 0.31, "per_true_level": {"1": 0.5, "3": 0.02}}
+        (folder / "metrics.json").write_text(json.dumps(job))
     claims = interval_claims(runs, PAPER)
     assert claims["ene_p_reduction_vs_auto"]["verdict"] == "met"
     assert claims["oracle_gap"]["verdict"] == "met"  # 0.3 / 0.28 = 1.07 <= 1.15
@@ -193,8 +196,16 @@ def test_the_report_judges_each_claim_by_its_interval(tmp_path):
     # the same TTC share: the sign of the point estimate is chance, the verdict is not
     assert targets["ttc_r_vs_auto"]["verdict"] == "not distinguishable"
     assert targets["ttc_r_vs_auto"]["met"] is None
+    # a verdict says what it rests on: the Oracle gap is met, but on a classifier near chance
+    (agreement,) = targets["oracle_gap"]["rests_on"]
+    assert agreement["holds"] is False and agreement["measured"]["3"] == 0.02
+    (meets,) = targets["ene_p_reduction_vs_auto"]["rests_on"]
+    assert meets["holds"] is None  # the run scored no perception NDS: not measured
+    assert targets["ttc_r_vs_auto"]["rests_on"] == []
     write_report(tmp_path)
     report = (tmp_path / "report.md").read_text()
+    assert "met; its premise fails (below)" in report
+    assert "**Ene-P, EneAD / Oracle (x)** rests on: EneAD's in-loop classifier" in report
     assert "| 95 % interval | verdict |" in report
     assert "(20 routes)" in report and "**not distinguishable**" in report
     assert (tmp_path / "figures" / "claims_intervals.png").stat().st_size > 5000

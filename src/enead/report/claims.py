@@ -126,6 +126,66 @@ def judged(targets: dict[str, Any], claims: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+# A verdict rests on more than its paired routes: EneAD differs from its Oracle only by the
+# level its classifier predicts, and its energy claims assume its perception meets its
+# requirement. Issue 21's target for the classifier in the loop: 80 % at every true level.
+IN_LOOP_AGREEMENT_MIN = 0.8
+
+
+def premises(
+    in_loop: dict[str, Any] | None, perception_nds: float | None, requirement: float | None
+) -> dict[str, list[dict[str, Any]]]:
+    """{claim: [{premise, measured, holds, if_not}]}: what each claim's verdict assumes,
+    measured in this run; ``holds`` is None where the run did not measure it."""
+    per_level = (in_loop or {}).get("per_true_level") or {}
+    agreement = {
+        "premise": "EneAD's in-loop classifier picks the route's true level in at least "
+        f"{IN_LOOP_AGREEMENT_MIN * 100:.0f} % of its classifications at every true level",
+        "measured": None if in_loop is None else {"overall": in_loop["accuracy"], **per_level},
+        "holds": None if not per_level else min(per_level.values()) >= IN_LOOP_AGREEMENT_MIN,
+        "if_not": "the gap to the Oracle measures the classifier's errors as much as the "
+        "adaptation, and a small gap does not show that EneAD adapts",
+    }
+    meets = {
+        "premise": "EneAD's perception meets its accuracy requirement on the routes "
+        "(vehicle NDS scored in the loop >= the requirement)",
+        "measured": None
+        if perception_nds is None
+        else {"nds": perception_nds, "requirement": requirement},
+        "holds": None
+        if perception_nds is None or requirement is None
+        else perception_nds >= requirement,
+        "if_not": "part of the energy saved is accuracy given up, not the adaptation's gain",
+    }
+    return {
+        "oracle_gap": [agreement],
+        "ene_p_reduction_vs_auto": [meets],
+        "dr_increase_vs_auto_pct": [meets],
+    }
+
+
+def attach_premises(targets: dict[str, Any], rests_on: dict[str, list]) -> None:
+    """``targets.<claim>.rests_on``: the claim's premises (an empty list: its routes alone)."""
+    for key, target in targets.items():
+        target["rests_on"] = rests_on.get(key, [])
+
+
+def premise_notes(targets: dict[str, Any]) -> list[str]:
+    """A bullet per claim whose premise this run measured not to hold."""
+    notes = []
+    for key, target in targets.items():
+        for premise in target.get("rests_on", []):
+            if premise["holds"] is False:
+                measured = ", ".join(
+                    f"{name} {value:.3g}" for name, value in premise["measured"].items()
+                )
+                notes.append(
+                    f"- **{LABELS.get(key, key)}** rests on: {premise['premise']}. Measured: "
+                    f"{measured}: it does not hold, so {premise['if_not']}."
+                )
+    return notes + [""] if notes else []
+
+
 LABELS = {
     "ene_p_reduction_vs_auto": "Ene-P reduction vs Auto (x)",
     "dr_increase_vs_auto_pct": "DR increase vs Auto, steady Ene-D (%)",
@@ -221,18 +281,24 @@ def claims_table(t: dict[str, Any]) -> list[str]:
             text = f"**{text}**"
         if claim.get("relation"):  # a range: per band below / within / above it
             text += " (point: " + ", ".join(str(r) for r in claim["relation"]) + ")"
+        if any(p["holds"] is False for p in claim.get("rests_on", [])):
+            text += "; its premise fails (below)"
         cells.append(row[:3] + [interval_text(claim.get("interval")), text])
     rows_md = table(["claim", "measured", "paper / target", "95 % interval", "verdict"], cells)
-    return rows_md + [
-        "Each verdict is its interval's: 95 % BCa bootstrap over the routes both frameworks "
-        "drove (paired by band, route and seed); *not distinguishable* where the interval "
-        "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
-        "change over each route out); the collision row gives the exact (Clopper-Pearson) "
-        "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
-        "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
-        "analysis.",
-        "",
-    ]
+    return (
+        rows_md
+        + premise_notes(t)
+        + [
+            "Each verdict is its interval's: 95 % BCa bootstrap over the routes both frameworks "
+            "drove (paired by band, route and seed); *not distinguishable* where the interval "
+            "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
+            "change over each route out); the collision row gives the exact (Clopper-Pearson) "
+            "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
+            "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
+            "analysis.",
+            "",
+        ]
+    )
 
 
 def agent_claims_table(claims: dict[str, Any]) -> list[str]:

@@ -13,8 +13,10 @@ from enead.energy.perception import driving_range_km_per_kwh
 from enead.pipeline import FRAMEWORKS
 from enead.report.claims import (
     agent_claims,
+    attach_premises,
     interval_claims,
     judged,
+    premises,
 )
 
 BANDS = ("low", "medium", "high", "overall")
@@ -133,6 +135,19 @@ def summarise(root: Path) -> dict[str, Any]:
         for name in frameworks
         if end_to_end[name].get("perception_nds_per_true_level")
     }
+    targets = judged(
+        _targets(frameworks, reduction, dr_increase, gap),
+        interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER),
+    )
+    enead_job = end_to_end.get("enead") or {}
+    attach_premises(
+        targets,
+        premises(
+            loop,
+            ((frameworks.get("enead") or {}).get("overall") or {}).get("perception_nds"),
+            (enead_job.get("perception") or {}).get("requirement"),
+        ),
+    )
     return {
         "emulated": True,
         "run": root.name,
@@ -149,11 +164,8 @@ def summarise(root: Path) -> dict[str, Any]:
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "decision_claims": agent_claims(load_jobs(root / "decision")),
         "requirements_met_per_level": tuned_requirements_met(root),
-        # the paper's claims, judged by their paired intervals (enead.report.claims)
-        "targets": judged(
-            _targets(frameworks, reduction, dr_increase, gap),
-            interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER),
-        ),
+        # the paper's claims, judged by their paired intervals, with what each rests on
+        "targets": targets,
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
     }
 
