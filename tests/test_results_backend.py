@@ -86,7 +86,7 @@ def test_bad_results_files_name_the_record(backend, tmp_path):
     box = good["results"]["sample1"][0]
     cases = {
         "unknown class 'tank'": {**box, "detection_name": "tank"},
-        "'translation' has a NaN": {**box, "translation": [1.0, float("nan"), 0.0]},
+        "'translation' must hold finite numbers": {**box, "translation": [1.0, float("nan"), 0.0]},
         "'size' must be a list of 3": {**box, "size": [1.0, 2.0]},
         "'detection_score' must be a finite number": {**box, "detection_score": "high"},
     }
@@ -104,3 +104,61 @@ def test_bad_results_files_name_the_record(backend, tmp_path):
     extra = results_file(tmp_path / "x.json", backend, elsewhere=[])
     with pytest.raises(ResultsFileError, match="'elsewhere' is not in the split"):
         backend.detections(extra)
+
+
+def test_nan_velocities_count_as_the_devkit_counts_them(tmp_path):
+    """A velocity nuScenes does not know is NaN, and the devkit skips its error: the project
+    set ground-truth NaNs to 0 (NDS 0.890 against the devkit's 0.990 on two boxes) and
+    refused NaN predictions, which the devkit accepts."""
+    import math
+
+    root = tmp_path / "nuscenes"
+    write_dataroot(root)
+    zoo = compose_groups("perception")[1]["perception"]
+    backend = NuScenesBackend(root, "v1.0-mini", "mini_val", zoo, DeviceProfile())
+    tokens = backend.scenes[0].sample_tokens
+    for token in tokens[2:5]:  # ground truth without a velocity
+        backend.gt_eval[token][0].velocity = (math.nan, math.nan)
+    backend.gt = backend.ground_truth()
+    path = results_file(tmp_path / "r.json", backend, noise=0.2, seed=5)
+    data = json.loads(path.read_text())
+    rng = np.random.default_rng(0)
+    for boxes in data["results"].values():  # velocity errors that differ box to box
+        for box in boxes:
+            box["velocity"] = (np.array(box["velocity"]) + rng.normal(0, 1.0, 2)).tolist()
+    for token in tokens[4:7]:  # predictions without one
+        data["results"][token][1]["velocity"] = [math.nan, math.nan]
+    path.write_text(json.dumps(data))  # NaN as JSON's NaN literal, which both read
+    for skip in (0, 1):
+        ours = backend.evaluate(Configuration("bevfusion", skip, "linear"), {"bevfusion": path})
+        assert math.isfinite(ours.vehicle_nds)
+    ours = backend.evaluate(Configuration("bevfusion", 0, "linear"), {"bevfusion": path})
+    assert ours.vehicle_nds == pytest.approx(devkit_vehicle_nds(backend, path), abs=1e-9)
+    # the ground truth's NaNs alone (the predictions all known) also count as the devkit's
+    for token in tokens[4:7]:
+        data["results"][token][1]["velocity"] = [0.5, -0.5]
+    path.write_text(json.dumps(data))
+    ours = backend.evaluate(Configuration("bevfusion", 0, "linear"), {"bevfusion": path})
+    assert ours.vehicle_nds == pytest.approx(devkit_vehicle_nds(backend, path), abs=1e-9)
+
+
+def test_more_boxes_than_the_devkit_allows_per_sample_are_refused(backend, tmp_path):
+    from nuscenes.eval.common.loaders import load_prediction
+    from nuscenes.eval.detection.data_classes import DetectionBox
+
+    token = backend.scenes[0].sample_tokens[0]
+    box = backend.gt_eval[token][0].serialize()
+    box.update(detection_score=0.5, velocity=[0.0, 0.0])
+    for count in (500, 501):
+        data = {"meta": {}, "results": {t: [] for t in backend.gt_eval.sample_tokens}}
+        data["results"][token] = [dict(box) for _ in range(count)]
+        path = tmp_path / f"r{count}.json"
+        path.write_text(json.dumps(data))
+        if count == 500:  # both read it
+            load_prediction(str(path), 500, DetectionBox)
+            read_results(path)
+            continue
+        with pytest.raises(AssertionError, match="Only <= 500 boxes per sample"):
+            load_prediction(str(path), 500, DetectionBox)
+        with pytest.raises(ResultsFileError, match=r"has 501 boxes; nuScenes allows at most 500"):
+            read_results(path)

@@ -216,7 +216,8 @@ def fill_linear(clip: Clip, key: Boxes, key_of_frame: NDArray) -> Boxes:
     dt = clip.time_s[target] - clip.time_s[source]
     angle, shift = ego_motion(clip, source, target)
     cos, sin = np.cos(angle), np.sin(angle)
-    moved = key.translation[rows, :2] + key.velocity[rows] * dt[:, None]
+    # a box whose velocity nuScenes does not know (NaN) stays where it was seen
+    moved = key.translation[rows, :2] + np.nan_to_num(key.velocity[rows]) * dt[:, None]
     xy = np.column_stack(
         [
             cos * moved[:, 0] - sin * moved[:, 1] + shift[:, 0],

@@ -73,8 +73,10 @@ class Boxes:
             value = np.asarray(getattr(self, name))
             if value.shape[0] != n:
                 raise ValueError(f"Boxes.{name} has {value.shape[0]} rows, frame has {n}")
-            if value.dtype.kind == "f" and not np.isfinite(value).all():
-                row = int(np.flatnonzero(~np.isfinite(value.reshape(n, -1)).all(axis=1))[0])
+            # a velocity may be NaN: nuScenes does not know every one (its error is skipped)
+            bad = np.isinf(value) if name == "velocity" else ~np.isfinite(value)
+            if value.dtype.kind == "f" and bad.any():
+                row = int(np.flatnonzero(bad.reshape(n, -1).any(axis=1))[0])
                 raise ValueError(f"Boxes.{name} row {row} is not finite: {value[row]}")
             setattr(self, name, value)
         if n and (self.size_wlh <= 0.0).any():

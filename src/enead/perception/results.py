@@ -11,7 +11,9 @@ moves boxes by the results' velocities through the ego poses. The ``prediction``
 20 Hz tracks (its predictor is trained on them) and is refused here.
 
 Bad files fail with a message naming the record: malformed JSON (with its line), a missing
-or malformed field, an unknown class, a NaN, a sample token of the split without an entry.
+or malformed field, an unknown class, a NaN outside a velocity (the devkit accepts a NaN velocity
+and skips its error, as here), more than 500 boxes in a sample, a sample token of the split
+without an entry.
 """
 
 from __future__ import annotations
@@ -32,6 +34,10 @@ from enead.perception.nds import ATTRIBUTES, CLASS_RANGE_M, VEHICLE_CLASSES, Box
 from enead.perception.zoo import PerceptionConfig
 
 FIELDS = {"translation": 3, "size": 3, "rotation": 4, "velocity": 2}
+# The devkit's loader refuses a sample with more boxes (load_prediction's max_boxes_per_sample,
+# 500 in its detection config), and accepts a NaN velocity (its error is then skipped).
+MAX_BOXES_PER_SAMPLE = 500
+MAY_BE_NAN = ("velocity",)
 
 
 class ResultsFileError(ValueError):
@@ -65,6 +71,11 @@ def read_results(path: str | Path) -> dict[str, list[dict]]:
     for token, boxes in data["results"].items():
         if not isinstance(boxes, list):
             raise ResultsFileError(f"{path}: results[{token!r}] is not a list of boxes")
+        if len(boxes) > MAX_BOXES_PER_SAMPLE:
+            raise ResultsFileError(
+                f"{path}: results[{token!r}] has {len(boxes)} boxes; nuScenes allows at most "
+                f"{MAX_BOXES_PER_SAMPLE} per sample (the devkit's loader refuses more)"
+            )
         for index, box in enumerate(boxes):
             where = f"{path}: results[{token!r}][{index}]"
             if not isinstance(box, dict):
@@ -75,10 +86,10 @@ def read_results(path: str | Path) -> dict[str, list[dict]]:
                     raise ResultsFileError(
                         f"{where}: '{field}' must be a list of {size} numbers, got {value!r}"
                     )
-                if not all(isinstance(v, int | float) and math.isfinite(v) for v in value):
-                    raise ResultsFileError(
-                        f"{where}: '{field}' has a NaN, inf or non-number: {value}"
-                    )
+                nan_ok = field in MAY_BE_NAN
+                if not all(_number(v, nan_ok) for v in value):
+                    allowed = "a finite number or NaN" if nan_ok else "finite numbers"
+                    raise ResultsFileError(f"{where}: '{field}' must hold {allowed}: {value}")
             if box.get("detection_name") not in DETECTION_NAMES:
                 raise ResultsFileError(
                     f"{where}: unknown class {box.get('detection_name')!r};"
@@ -92,6 +103,12 @@ def read_results(path: str | Path) -> dict[str, list[dict]]:
             if any(s <= 0 for s in box["size"]):
                 raise ResultsFileError(f"{where}: 'size' must be positive, got {box['size']}")
     return data["results"]
+
+
+def _number(value: object, nan_ok: bool) -> bool:
+    if not isinstance(value, int | float) or isinstance(value, bool):
+        return False
+    return math.isfinite(value) or (nan_ok and math.isnan(value))
 
 
 @dataclass
@@ -150,7 +167,11 @@ class NuScenesBackend:
         self.class_range = {name: CLASS_RANGE_M for name in _all_classes()}
         self.gt_eval = filter_eval_boxes(self.nusc, gt, self.class_range, verbose=False)
         self.scenes = self._scenes(set(gt.sample_tokens))
-        self.gt = [
+        self.gt = self.ground_truth()
+
+    def ground_truth(self) -> list[Boxes]:
+        """Per scene, the devkit's filtered ground truth (``gt_eval``) as vehicle Boxes."""
+        return [
             self._boxes(
                 scene, {t: [b.serialize() for b in self.gt_eval[t]] for t in scene.sample_tokens}
             )
@@ -220,7 +241,8 @@ class NuScenesBackend:
             )
         frame = np.array([r[0] for r in rows])
         translation = np.array([r[1] for r in rows], dtype=float)
-        velocity = np.nan_to_num(np.array([r[4] for r in rows], dtype=float))
+        # NaN where nuScenes does not know a velocity: its error is skipped, as the devkit's
+        velocity = np.array([r[4] for r in rows], dtype=float)
         centre, yaw, v = _to_ego(
             scene, frame, translation, np.array([r[3] for r in rows]), velocity
         )
