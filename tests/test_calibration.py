@@ -66,8 +66,11 @@ RECALL_FLOOR_NDS = 0.3
 WIDE_TOLERANCE_NDS = 0.06
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", EMULATED)
+# make test checks the camera-only SparseBEV (the most condition-sensitive, about 20 s);
+# make test-full checks every model.
+@pytest.mark.parametrize(
+    "name", [n if n == "sparsebev" else pytest.param(n, marks=pytest.mark.slow) for n in EMULATED]
+)
 def test_condition_figures_within_tolerance(setting, name):
     zoo, evaluator = setting
     result = check(zoo.model(name), evaluator, zoo, "test-check")
