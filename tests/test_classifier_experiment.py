@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from omegaconf import OmegaConf
@@ -59,6 +60,10 @@ def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
     assert (run_dir / "checkpoints" / "last.ckpt").is_file()
     assert list((run_dir / "logs").rglob("metrics.csv"))
     assert list((run_dir / "tensorboard").rglob("events.out.tfevents.*"))
+    # the long parts' progress, with its total, reaches train.log (it went to the bar only)
+    log = (run_dir / "train.log").read_text()
+    assert re.search(r"rendering images: (\d+) / \1 scenarios \(100 %\)", log)
+    assert re.search(r"classifier training: (\d+) / \1 steps \(100 %\), .* ETA 0 s", log)
     # A rerun into the same directory resumes: Lightning restores the finished epoch and
     # trains no further (max_epochs reached), so the run takes no training steps.
     again = run_smoke(run_dir)

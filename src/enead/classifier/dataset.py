@@ -235,7 +235,7 @@ def build_image_dataset(
     (``level_settings.file``, or cut from this dataset: enead.perception.levels.levels_for);
     returns the manifest and statistics. The images do not depend on the levels: new levels
     rewrite the manifest and reuse every image."""
-    from tqdm.auto import tqdm
+    from enead.utils.progress import Progress
 
     cache_dir = Path(cache_dir)
     dataset, _ = build_dataset(
@@ -304,19 +304,19 @@ def build_image_dataset(
         )
         for r in todo
     ]
-    bar = tqdm(total=len(todo), desc="rendering images", unit="scenario", disable=not todo)
+    bar = Progress(len(todo), "rendering images", "scenarios", bar=bool(todo))
     if settings.workers <= 1 or len(todo) < 2:
         results = []
         for args in arguments:
             results.append(_render_scenario(*args))
-            bar.update()
+            bar.advance()
     else:
         with ProcessPoolExecutor(settings.workers, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(_render_scenario, *args) for args in arguments]
             results = []
             for future in futures:
                 results.append(future.result())
-                bar.update()
+                bar.advance()
     bar.close()
     for record, images in zip(todo, results, strict=True):
         for image in images:

@@ -25,6 +25,7 @@ import torch
 from enead.classifier.dataset import ImageManifest, ImageSetSettings, build_image_dataset
 from enead.classifier.model import EncoderSettings, HeadSettings, McSettings, OptimSettings
 from enead.config.schemas import spec
+from enead.utils.progress import lightning_progress
 from enead.utils.run import RunContext
 
 log = logging.getLogger(__name__)
@@ -109,6 +110,15 @@ def _trainer(context: RunContext, settings: Settings):
             # last.ckpt links to the newest epoch: one copy of a 300 MB Swin-T state on disk
             pl.callbacks.ModelCheckpoint(dirpath=checkpoints, save_last="link"),
             pl.callbacks.LearningRateMonitor(),
+            # the optimizer steps of all epochs with an ETA in train.log, every 30 s (the bar
+            # beside it is Lightning's own: it knows the epochs)
+            lightning_progress(
+                "classifier training",
+                "steps",
+                total=lambda trainer, module: int(trainer.estimated_stepping_batches),
+                done=lambda trainer, module: trainer.global_step,
+                bar=False,
+            ),
         ],
         precision=resolve_precision(settings.precision, settings.accelerator),
         gradient_clip_val=settings.gradient_clip_val or None,

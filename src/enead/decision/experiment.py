@@ -103,39 +103,22 @@ class EnvFactory:
 
 
 def _frame_progress():
-    """A Lightning callback: frames of the budget with an ETA, on the terminal and in train.log.
+    """Frames of the budget with an ETA, on the terminal and in train.log (Lightning's own
+    bar cannot know a collector's length: it read "Epoch 0/-2 12/-- -:--:--")."""
+    from enead.utils.progress import lightning_progress
 
-    Lightning's own bar cannot know a collector's length (it read "Epoch 0/-2 12/-- -:--:--").
-    """
-    import pytorch_lightning as pl
-
-    from enead.utils.progress import Progress
-
-    class FrameProgress(pl.Callback):
-        progress: Progress | None = None
-
-        def on_train_start(self, trainer, module) -> None:
-            self.progress = Progress(
-                module.total_frames, "decision training", "frames", initial=module.frames
-            )
-
-        def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
-            shown = {
-                name.removeprefix("train/"): float(value)
-                for name, value in trainer.progress_bar_metrics.items()
-                if name != "train/frames"
-            }
-            self.progress.advance_to(module.frames, **shown)
-
-        def on_train_end(self, trainer, module) -> None:
-            if self.progress is not None:
-                self.progress.close()
-                self.progress = None
-
-        def on_exception(self, trainer, module, exception) -> None:
-            self.on_train_end(trainer, module)  # the bar closes before the traceback
-
-    return FrameProgress()
+    return lightning_progress(
+        "decision training",
+        "frames",
+        total=lambda trainer, module: module.total_frames,
+        done=lambda trainer, module: module.frames,
+        bar=True,
+        shown=lambda trainer: {
+            name.removeprefix("train/"): float(value)
+            for name, value in trainer.progress_bar_metrics.items()
+            if name != "train/frames"
+        },
+    )
 
 
 def _trainer(context: RunContext, settings: Settings):

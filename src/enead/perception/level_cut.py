@@ -132,14 +132,14 @@ def expected_nds(
     the draws in that many processes (the same numbers: each draw has its own seed)."""
     seeds = [stream_seed_of(seed, stream, draw) for draw in range(draws)]
     arguments = [(records, zoo, labeller, s, step_s) for s in seeds]
-    from tqdm.auto import tqdm
+    from enead.utils.progress import Progress
 
-    bar = tqdm(total=draws, desc=f"labeller draws ({stream})", unit="draw", leave=False)
+    bar = Progress(draws, f"labeller draws ({stream})", "draws")
     if workers <= 1 or draws < 2:
         rows = []
         for a in arguments:
             rows.append(_one_draw(*a))
-            bar.update()
+            bar.advance()
     else:
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
@@ -149,7 +149,7 @@ def expected_nds(
             rows = []
             for future in futures:
                 rows.append(future.result())
-                bar.update()
+                bar.advance()
     bar.close()
     return np.array(rows, dtype=float).reshape(draws, len(records))
 

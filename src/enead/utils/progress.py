@@ -101,6 +101,43 @@ class Progress:
         self.close()
 
 
+def lightning_progress(
+    what: str,
+    unit: str,
+    total: Callable[[Any, Any], int],
+    done: Callable[[Any, Any], int],
+    *,
+    bar: bool,
+    shown: Callable[[Any], dict[str, float]] = lambda trainer: {},
+):
+    """A Lightning callback feeding a :class:`Progress` from ``total(trainer, module)`` and,
+    after each batch, ``done(trainer, module)``; ``bar=False`` keeps Lightning's own bar and
+    only logs (the classifier: epochs are known), ``bar=True`` replaces it (decision
+    training: Lightning cannot know a collector's length)."""
+    import pytorch_lightning as pl
+
+    class ProgressCallback(pl.Callback):
+        progress: Progress | None = None
+
+        def on_train_start(self, trainer, module) -> None:
+            self.progress = Progress(
+                total(trainer, module), what, unit, initial=done(trainer, module), bar=bar
+            )
+
+        def on_train_batch_end(self, trainer, module, outputs, batch, batch_idx) -> None:
+            self.progress.advance_to(done(trainer, module), **shown(trainer))
+
+        def on_train_end(self, trainer, module) -> None:
+            if self.progress is not None:
+                self.progress.close()
+                self.progress = None
+
+        def on_exception(self, trainer, module, exception) -> None:
+            self.on_train_end(trainer, module)  # the bar closes before the traceback
+
+    return ProgressCallback()
+
+
 def _postfix_text(postfix: dict[str, Any]) -> str:
     if not postfix:
         return ""

@@ -38,19 +38,19 @@ class Settings(ScenarioSetSettings):
     plot: bool = spec(True, help="write scenarios.png")
 
 
-def _progress_bar(total_hint: str):
-    from tqdm import tqdm
+def _progress_bar(what: str):
+    """build_dataset's progress(done, total) as a Progress: a bar and train.log lines."""
+    from enead.utils.progress import Progress
 
-    bar = None
+    progress = None
 
     def update(done: int, total: int) -> None:
-        nonlocal bar
-        if bar is None:
-            bar = tqdm(total=total, desc=total_hint, unit="scenario", leave=True)
-        bar.n = done
-        bar.refresh()
+        nonlocal progress
+        if progress is None:
+            progress = Progress(total, what, "scenarios")
+        progress.advance_to(done)
         if done == total:
-            bar.close()
+            progress.close()
 
     return update
 
