@@ -59,10 +59,6 @@ def _first_paragraph(text: str | None) -> str:
     return re.sub(r"^Experiment ``\w+``: ", "", first).replace("``", "")
 
 
-def _experiment_module(task: str) -> Any:
-    return importlib.import_module(task)
-
-
 def _docstring(task: str) -> str | None:
     """A module's docstring read from its source, not imported (the index page stays fast:
     importing every experiment loads torch, Lightning and torchrl, about 15 s here)."""
@@ -159,7 +155,7 @@ def help_page(root: DictConfig) -> str:
         lines += ["", "Config groups (group=option):"]
         lines += [f"  {g}: {', '.join(o)}" for g, o in config_groups().items()]
     else:
-        module = _experiment_module(str(task))
+        module = importlib.import_module(str(task))
         key = module.CONFIG_KEY
         lines += [
             f"Experiment {root.get('task_name')} ({task}):",

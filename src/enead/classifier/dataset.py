@@ -222,6 +222,39 @@ def _valid_images(folder: Path, scenario: dict[str, Any]) -> bool:
     return True
 
 
+def _render_missing(todo, world: WorldConfig, settings: ImageSetSettings, tile_hw, seed, folder):
+    """Render the scenarios ``todo`` (in ``settings.workers`` processes), with progress; per
+    scenario, its image entries."""
+    from enead.utils.progress import Progress
+
+    arguments = [
+        (
+            r,
+            world.road.lane_width_m,
+            tile_hw,
+            settings.images_per_scenario,
+            seed,
+            str(folder / "images" / r.path.stem),
+        )
+        for r in todo
+    ]
+    bar = Progress(len(todo), "rendering images", "scenarios", bar=bool(todo))
+    if settings.workers <= 1 or len(todo) < 2:
+        results = []
+        for args in arguments:
+            results.append(_render_scenario(*args))
+            bar.advance()
+    else:
+        with ProcessPoolExecutor(settings.workers, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(_render_scenario, *args) for args in arguments]
+            results = []
+            for future in futures:
+                results.append(future.result())
+                bar.advance()
+    bar.close()
+    return results
+
+
 def build_image_dataset(
     world: WorldConfig,
     energy: VehicleEnergyParams,
@@ -235,8 +268,6 @@ def build_image_dataset(
     (``level_settings.file``, or cut from this dataset: enead.perception.levels.levels_for);
     returns the manifest and statistics. The images do not depend on the levels: new levels
     rewrite the manifest and reuse every image."""
-    from enead.utils.progress import Progress
-
     cache_dir = Path(cache_dir)
     dataset, _ = build_dataset(
         world, settings.scenarios, seed, energy, cache_dir, workers=settings.workers
@@ -293,31 +324,7 @@ def build_image_dataset(
             todo.append(record)
         scenarios[scenario_key] = entry
 
-    arguments = [
-        (
-            r,
-            world.road.lane_width_m,
-            tile_hw,
-            settings.images_per_scenario,
-            seed,
-            str(folder / "images" / r.path.stem),
-        )
-        for r in todo
-    ]
-    bar = Progress(len(todo), "rendering images", "scenarios", bar=bool(todo))
-    if settings.workers <= 1 or len(todo) < 2:
-        results = []
-        for args in arguments:
-            results.append(_render_scenario(*args))
-            bar.advance()
-    else:
-        with ProcessPoolExecutor(settings.workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_render_scenario, *args) for args in arguments]
-            results = []
-            for future in futures:
-                results.append(future.result())
-                bar.advance()
-    bar.close()
+    results = _render_missing(todo, world, settings, tile_hw, seed, folder)
     for record, images in zip(todo, results, strict=True):
         for image in images:
             image["file"] = f"images/{record.path.stem}/{image['file']}"
