@@ -32,6 +32,11 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     for scope in [metrics["test"]["overall"], *metrics["test"]["bands"].values()]:
         assert {"ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p"} <= set(scope)
     assert len(metrics["episodes"]) == metrics["test"]["overall"]["episodes"]
+    # the same routes once more under the safety shield, aggregated as `test`
+    shielded = metrics["test_shielded"]
+    assert shielded["overall"]["episodes"] == metrics["test"]["overall"]["episodes"]
+    assert set(shielded["overall"]) == set(metrics["test"]["overall"])
+    assert isinstance(shielded["collided_routes"], list)
     # each record carries its decision period and frames per step (the report reads them)
     assert {(e["step_s"], e["frames_per_step"]) for e in metrics["episodes"]} == {(0.1, 2)}
     assert (tmp_path / "checkpoints" / "last.ckpt").is_file()

@@ -171,6 +171,7 @@ def test_the_report_explains_each_unmet_claim_with_the_runs_own_records(tmp_path
         data = {
             "test": {"overall": test},
             "test_ground_truth": {"overall": {"collisions": truth}},
+            "test_shielded": {"overall": {"collisions": 0}} if agent == "enead" else None,
             "training": {"frames": 1000, "seconds": 10.0},
         }
         (folder / "metrics.json").write_text(json.dumps(data))
@@ -195,8 +196,10 @@ def test_the_report_explains_each_unmet_claim_with_the_runs_own_records(tmp_path
         "dec": 0.1,
         "collisions": 3,
         "collisions_ground_truth": 1,
+        "collisions_shielded": 0,
     }
     assert d["policies"]["auto"]["agent"] == "rpdqn"
+    assert d["policies"]["auto"]["collisions_shielded"] is None  # not driven under it
     assert d["collisions"]["enead"] == {
         "recorded": 2,
         "by_type": {"collision": 1, "side": 1},
@@ -215,7 +218,7 @@ def test_the_report_explains_each_unmet_claim_with_the_runs_own_records(tmp_path
         "enead 2 (1 rear-end, 1 side; 1 of them registered before contact, 1 during the "
         "ego's lane change); auto 0"
     ) in why
-    assert "3 times with perception, 1 on ground truth" in why
+    assert "3 times with perception, 1 on ground truth, 0 under the safety shield" in why
     assert "DEC" not in why.split("**Collisions**")[0]  # DEC is met: no bullet names it
 
 

@@ -20,3 +20,4 @@ decision:
     collector_process: true   # the env steps in its own process beside the learner
   eval_workers: 2
   eval_ground_truth: true   # drive the test routes once more on ground truth (what perception costs)
+  eval_shielded: true   # and once under the safety shield (beyond the paper; not in its table)

@@ -22,6 +22,7 @@ import torch
 
 from enead.config.schemas import spec
 from enead.decision.agents import AgentSettings
+from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.metrics import aggregate, without_scored_boxes
 from enead.utils.run import RunContext
@@ -58,6 +59,12 @@ class Settings:
         help="drive the test routes once more on ground-truth perception (test_ground_truth): "
         "what the perception errors cost the trained agent",
     )
+    eval_shielded: bool = spec(
+        True,
+        help="drive the test routes once more under the safety shield (test_shielded; "
+        "enead.decision.agents.shield): what the shield changes for the trained agent",
+    )
+    shield: ShieldSettings = spec(ShieldSettings(), help="the safety shield's settings")
     threads: int = spec(1, help="torch CPU threads of the learner", min=1, max=64)
 
 
@@ -389,6 +396,22 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             **aggregate(truth, device),
             "collided_routes": [e["route"] for e in truth if e["collided"]],
         }
+    shielded = None
+    if settings.eval_shielded:
+        # the same routes, seeds, network and perception, every action through the shield
+        range_m = context.shared["world"].sensor.range_m
+        under_shield = Shielded(acting, settings.shield, range_m, settings.env.accel_scale_mps2)
+        drives = evaluate(
+            under_shield,
+            settings.env,
+            context,
+            episodes=settings.eval_episodes,
+            workers=settings.eval_workers,
+        )
+        shielded = {
+            **aggregate(drives, device),
+            "collided_routes": [e["route"] for e in drives if e["collided"]],
+        }
     result = {
         "emulated": True,
         "agent": settings.agent.name,
@@ -397,6 +420,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "training": trained,
         "test": aggregate(episodes, device),
         "test_ground_truth": ground_truth,
+        "test_shielded": shielded,
         "collided_routes": [e["route"] for e in episodes if e["collided"]],
         "episodes": without_scored_boxes(episodes),
     }

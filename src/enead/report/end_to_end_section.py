@@ -247,7 +247,12 @@ def _why(summary: dict[str, Any]) -> list[str]:
             truth = (
                 f" The EneAD policy also collided on the decision stage's test routes: "
                 f"{_cell(e['collisions'], 'd')} times with perception, "
-                f"{_cell(e['collisions_ground_truth'], 'd')} on ground truth."
+                f"{_cell(e['collisions_ground_truth'], 'd')} on ground truth"
+                + (
+                    f", {_cell(e['collisions_shielded'], 'd')} under the safety shield."
+                    if e.get("collisions_shielded") is not None
+                    else "."
+                )
             )
         bullets.append(
             f"**Collisions**, SUMO's records: {text}. A collision counts once the follower's "

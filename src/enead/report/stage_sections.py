@@ -201,6 +201,8 @@ def decision_section(lines, root, summary, figures, tables) -> None:
         "DEC (m/s^2)",
         "collisions",
         "collisions on ground truth",
+        "collisions under the shield",
+        "TTC-R under the shield (%)",
         "training frames",
         "training (s)",
     ]
@@ -208,6 +210,7 @@ def decision_section(lines, root, summary, figures, tables) -> None:
     for name, metrics in jobs.items():
         o = metrics["test"]["overall"]
         truth = (metrics.get("test_ground_truth") or {}).get("overall", {})
+        shielded = (metrics.get("test_shielded") or {}).get("overall", {})
         rows.append(
             [
                 name,
@@ -217,6 +220,8 @@ def decision_section(lines, root, summary, figures, tables) -> None:
                 _cell(o["dec"], ".2f"),
                 _cell(o["collisions"], "d"),
                 _cell(truth.get("collisions"), "d"),
+                _cell(shielded.get("collisions"), "d"),
+                _cell(shielded.get("ttc_r"), ".2f"),
                 _cell(metrics["training"]["frames"], "d"),
                 _cell(metrics["training"]["seconds"], ".0f"),
             ]
@@ -227,7 +232,9 @@ def decision_section(lines, root, summary, figures, tables) -> None:
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
         "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "
-        "and seeds with the true surroundings (what perception errors cost it).",
+        "and seeds with the true surroundings (what perception errors cost it); under the "
+        "shield: the same network, routes, seeds and perception with every action through "
+        "the safety shield (enead.decision.agents.shield; beyond the paper).",
         "",
     ]
     if not embed_table(lines, root / "agents" / "decision_agents.md"):

@@ -200,10 +200,12 @@ def diagnose(root: Path, summary: dict[str, Any]) -> dict[str, Any]:
             continue
         test = metrics["test"]["overall"]
         truth = (metrics.get("test_ground_truth") or {}).get("overall", {})
+        shielded = (metrics.get("test_shielded") or {}).get("overall", {})
         policies[name] = {
             "agent": agent,
             **{k: test.get(k) for k in ("ttc_r", "vel", "ac", "dec", "collisions")},
             "collisions_ground_truth": truth.get("collisions"),
+            "collisions_shielded": shielded.get("collisions"),
         }
     return {
         "ene_p": {

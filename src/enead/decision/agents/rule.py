@@ -42,6 +42,27 @@ class RuleSettings:
     safe_decel_mps2: float = spec(4.0, help="MOBIL b_safe", unit="m/s^2", exclusive_min=0.0)
 
 
+def perceived_traffic(observation, range_m: float):
+    """(v, v0, gap, speed) read from observations (numpy, any leading batch shape): the
+    ego's speed and speed limit, and per slot (last axis, SLOTS order) the bumper gap in
+    metres (inf for an empty slot, 0 for a vehicle alongside: bumpers overlapping, a front
+    slot's gap below 0 or a rear slot's above 0) and the vehicle's speed."""
+    obs = np.asarray(observation, dtype=np.float64)
+    ego = len(EGO_FEATURES)
+    v0 = obs[..., EGO_FEATURES.index("speed_limit")] * SPEED_LIMIT_SCALE_MPS
+    v = obs[..., 0] * v0
+    cars = obs[..., ego:].reshape(obs.shape[:-1] + (len(SLOTS), len(VEHICLE_FEATURES)))
+    normalised_gap = cars[..., 0]
+    overlapping = np.where(SLOT_AHEAD, normalised_gap < 0.0, normalised_gap > 0.0)
+    gap = np.where(
+        np.abs(normalised_gap) >= 1.0,
+        np.inf,
+        np.where(overlapping, 0.0, np.abs(normalised_gap) * range_m),
+    )
+    speed = v[..., None] + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
+    return v, v0, gap, speed
+
+
 class RuleDriver(nn.Module):
     """IDM + MOBIL as a policy: (observation, action_mask) -> (lane, params)."""
 
@@ -72,22 +93,8 @@ class RuleDriver(nn.Module):
     def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
         # numpy inside: a policy step is a few dozen scalar operations, where torch's
         # per-operation overhead would dominate
-        obs = np.asarray(observation, dtype=np.float64)
         mask = np.asarray(action_mask).astype(bool)
-        ego = len(EGO_FEATURES)
-        v0 = obs[..., EGO_FEATURES.index("speed_limit")] * SPEED_LIMIT_SCALE_MPS
-        v = obs[..., 0] * v0
-        cars = obs[..., ego:].reshape(obs.shape[:-1] + (len(SLOTS), len(VEHICLE_FEATURES)))
-        normalised_gap = cars[..., 0]
-        # a vehicle alongside (bumpers overlapping: a front slot's gap below 0, a rear slot's
-        # above 0) leaves no gap at all
-        overlapping = np.where(SLOT_AHEAD, normalised_gap < 0.0, normalised_gap > 0.0)
-        gap = np.where(
-            np.abs(normalised_gap) >= 1.0,
-            np.inf,
-            np.where(overlapping, 0.0, np.abs(normalised_gap) * self.range_m),
-        )
-        speed = v[..., None] + cars[..., 1] * RELATIVE_SPEED_SCALE_MPS
+        v, v0, gap, speed = perceived_traffic(observation, self.range_m)
         slot = {name: i for i, name in enumerate(SLOTS)}
 
         def follow(side):  # the ego's acceleration behind the front vehicle of a lane

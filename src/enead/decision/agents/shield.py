@@ -1,0 +1,112 @@
+"""A safety shield any agent can drive under (beyond the paper; off in the paper's table).
+
+It reads the same perceived observation as the policy, so it can only prevent what
+perception shows, and it acts inside the action space (it does not brake harder than the
+policy could). Two checks, after Treiber's IDM and Kesting's MOBIL (as the rule driver):
+
+- **longitudinal**: the commanded acceleration is capped at IDM's interaction bound behind
+  the vehicle ahead, a_cap = a_scale (1 - (s* / s)^2) with s* = s0 + v T + v dv / (2 sqrt(a b)):
+  no cap on a free road (s >> s*), braking once the gap is below the desired one. During a
+  lane change both the current and the target lane's leaders bound it;
+- **lane change**: a change to the left or right is executed as keep when the target lane
+  has a vehicle alongside, when the new follower or the ego would have to brake harder than
+  ``safe_decel_mps2`` (MOBIL's safety criterion), or when, at today's speeds, a gap would
+  shrink below ``min_gap_m`` within ``lane_change_s`` (the time a change takes).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from enead.config.schemas import spec
+from enead.decision.agents.rule import perceived_traffic
+from enead.decision.observation import SLOTS
+
+_SLOT = {name: i for i, name in enumerate(SLOTS)}
+_SIDE = {0: "left", 2: "right"}  # lane decisions that change lanes
+KEEP = 1
+
+
+@dataclass
+class ShieldSettings:
+    time_headway_s: float = spec(1.0, help="IDM T of the acceleration cap", unit="s", min=0.0)
+    min_gap_m: float = spec(2.0, help="IDM s0: the gap kept at standstill", unit="m", min=0.0)
+    max_accel_mps2: float = spec(
+        1.5, help="IDM a, in s*'s braking term", unit="m/s^2", exclusive_min=0.0
+    )
+    comfort_decel_mps2: float = spec(
+        2.0, help="IDM b, in s*'s braking term", unit="m/s^2", exclusive_min=0.0
+    )
+    safe_decel_mps2: float = spec(
+        2.0,
+        help="a lane change may make the new follower or the ego brake at most this hard",
+        unit="m/s^2",
+        exclusive_min=0.0,
+    )
+    lane_change_s: float = spec(
+        2.0, help="how long a lane change takes: gaps must last this long", unit="s", min=0.0
+    )
+
+
+class Shielded(nn.Module):
+    """``policy`` under the shield: (observation, action_mask) -> the policy's outputs with
+    the lane decision and the chosen slot's velocity change made safe (the other slots and
+    any further outputs pass through)."""
+
+    def __init__(
+        self, policy: nn.Module, settings: ShieldSettings, range_m: float, accel_scale_mps2: float
+    ) -> None:
+        super().__init__()
+        self.policy, self.settings = policy, settings
+        self.range_m, self.accel_scale = range_m, accel_scale_mps2
+
+    def accel_cap(self, v, gap, leader_speed):
+        """IDM's interaction bound (m/s^2; +accel_scale on a free road), numpy."""
+        s = self.settings
+        wanted = s.min_gap_m + np.maximum(
+            0.0,
+            v * s.time_headway_s
+            + v * (v - leader_speed) / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2)),
+        )
+        with np.errstate(invalid="ignore", divide="ignore"):
+            interaction = np.where(np.isinf(gap), 0.0, (wanted / np.maximum(gap, 1e-3)) ** 2)
+        return self.accel_scale * (1.0 - interaction)
+
+    def lane_change_safe(self, side: str, v, gap, speed):
+        """Whether a change to ``side`` is safe on the perceived state (see the module)."""
+        s = self.settings
+        front, rear = _SLOT[f"{side}_front"], _SLOT[f"{side}_rear"]
+        ego_new = self.accel_cap(v, gap[..., front], speed[..., front])
+        follower_new = self.accel_cap(speed[..., rear], gap[..., rear], v)
+        alongside = (gap[..., front] == 0.0) | (gap[..., rear] == 0.0)
+        # gaps in `lane_change_s` at today's speeds (inf stays inf: an empty slot)
+        front_later = gap[..., front] + (speed[..., front] - v) * s.lane_change_s
+        rear_later = gap[..., rear] + (v - speed[..., rear]) * s.lane_change_s
+        lasting = (front_later >= s.min_gap_m) & (rear_later >= s.min_gap_m)
+        braking = (ego_new > -s.safe_decel_mps2) & (follower_new > -s.safe_decel_mps2)
+        return ~alongside & lasting & braking
+
+    @torch.no_grad()
+    def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
+        out = self.policy(observation, action_mask)
+        lane = np.array(out[0], dtype=np.int64)
+        params = np.array(out[1], dtype=np.float32)  # (..., K, P)
+        v, _, gap, speed = perceived_traffic(observation, self.range_m)
+        for choice, side in _SIDE.items():
+            unsafe = (lane == choice) & ~self.lane_change_safe(side, v, gap, speed)
+            lane = np.where(unsafe, KEEP, lane)
+        own = _SLOT["own_front"]
+        cap = self.accel_cap(v, gap[..., own], speed[..., own])
+        for choice, side in _SIDE.items():
+            target = _SLOT[f"{side}_front"]
+            target_cap = self.accel_cap(v, gap[..., target], speed[..., target])
+            cap = np.where(lane == choice, np.minimum(cap, target_cap), cap)
+        command = np.take_along_axis(params[..., 1], lane[..., None], axis=-1)[..., 0]
+        safe = np.minimum(command, np.clip(cap / self.accel_scale, -1.0, 1.0))
+        np.put_along_axis(params[..., 1], lane[..., None], safe[..., None], axis=-1)
+        return (torch.as_tensor(lane), torch.as_tensor(params), *out[2:])
