@@ -174,6 +174,46 @@ def test_collision_terminates_and_the_episode_reports_it(tmp_path, min_gap_facto
         env.close()
 
 
+def test_a_near_miss_is_where_sumos_default_rule_registers_a_collision(tmp_path):
+    """The reference is SUMO: with its default rule (factor null) the full-throttle drive
+    ends at the decision step where, counting contact only (factor 0, the default), the
+    env's near-miss flag first rises; the contact comes later, and the episode with contact
+    is not counted as a near-miss."""
+    import dataclasses
+
+    from enead.config import compose_groups
+
+    _, shared = compose_groups("world", "energy", "perception", "device")
+    first_flag: dict = {}
+    for factor in (None, 0.0):
+        env = DrivingEnv(
+            {
+                "routes": {**ROUTES, "bands": ["high"], "duration_s": 30.0},
+                "perception": {"mode": "ground_truth"},
+            },
+            world=dataclasses.replace(shared["world"], collision_min_gap_factor=factor),
+            energy=shared["energy"],
+            zoo=shared["perception"],
+            device=shared["device"],
+            cache_dir=tmp_path,
+        )
+        try:
+            env.reset(seed=0)
+            for step in range(1, 601):
+                _, _, terminated, truncated, info = env.step(action(accel=1.0))
+                if env._episode.metrics.near_miss_steps and factor not in first_flag:
+                    first_flag[factor] = step
+                if terminated or truncated:
+                    break
+            first_flag[(factor, "end")] = step
+            episode = info["episode"]
+            assert episode["collided"] and episode["near_misses"] == 0
+        finally:
+            env.close()
+    registered = first_flag[(None, "end")]
+    assert first_flag[0.0] == registered < first_flag[(0.0, "end")]
+
+
 def test_truncation_at_the_route_end_and_metrics(truth_env):
     truth_env.reset(seed=0, options={"route": 1})
     steps = 0

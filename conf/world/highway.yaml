@@ -4,9 +4,10 @@ step_s: 0.05                    # 20 Hz, the paper's sensor rate
 warmup_s: 20.0
 lane_change_duration_s: 3.0     # SUMO's continuous lane changes (lateral motion is visible)
 lateral_resolution_m: 0.4       # SUMO's sublane model, used when a policy drives the ego
-# SUMO's default: a collision is registered once a follower's gap falls below its minGap
-# (2.5 m for the ego), not only at contact; 0 counts only physical contact (docs/world.md)
-collision_min_gap_factor: null
+# A collision is contact (the owner's decision): 0 counts only physical contact. null is
+# SUMO's default, which registers one once a follower's gap falls below its minGap (2.5 m
+# for the ego); those are reported beside as near-misses (docs/world.md)
+collision_min_gap_factor: 0.0
 
 road:
   lanes: [3, 4]

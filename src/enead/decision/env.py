@@ -56,6 +56,7 @@ from enead.perception.tracking import ObjectTracker, TrackingSettings
 from enead.utils.run import stream_seed
 from enead.world.clip import snapshot
 from enead.world.scenario import ScenarioSetSettings, ScenarioSpec, draw_scenarios
+from enead.world.sim import EGO_MIN_GAP_M
 
 log = logging.getLogger(__name__)
 
@@ -649,6 +650,7 @@ class DrivingEnv(gym.Env):
             self.lane_width_m,
         )
         rear = truth.index[3]  # own_rear
+        near_miss = self._near_miss(truth, frame)
         rear_decel = math.nan
         speeds = dict(zip(frame.box_track.tolist(), velocity_x.tolist(), strict=True))
         if rear >= 0:
@@ -681,6 +683,7 @@ class DrivingEnv(gym.Env):
             rear_decel_mps2=rear_decel if impact_window else math.nan,
             distance_m=ego.speed_mps * self.period_s,
             collided=collided,
+            near_miss=near_miss,
             lane_change=ego.lane != episode.metrics.last_lane,
             lane=ego.lane,
         )
@@ -708,6 +711,18 @@ class DrivingEnv(gym.Env):
             )
             info["episode"] = self.last_episode
         return observation, reward, terminated, truncated, info
+
+    def _near_miss(self, truth, frame) -> bool:
+        """Whether a bumper gap in the ego's lane is below the follower's minGap: what SUMO's
+        default rule registers as a collision without contact (reported beside the contact
+        collisions, which are the count; docs/world.md)."""
+        front, rear = truth.index[2], truth.index[3]  # own_front, own_rear
+        if front >= 0 and 0.0 <= truth.gap_m[2] < EGO_MIN_GAP_M:
+            return True
+        if rear >= 0:
+            follower_gap = -truth.gap_m[3]
+            return 0.0 <= follower_gap < self.backend.min_gap_m(int(frame.box_track[rear]))
+        return False
 
     def close(self) -> None:
         self.backend.close()

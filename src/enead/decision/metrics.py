@@ -5,7 +5,9 @@
 - AC: mean absolute acceleration change per second, |jerk| (m/s^3);
 - DEC: mean deceleration of the rear vehicle during the impact windows that follow the
   ego's lane changes and hard braking (m/s^2; 0 when there was none);
-- collisions: episodes that ended in a collision;
+- collisions: episodes that ended in a collision (contact, by default);
+- near-misses: episodes without contact in which a bumper gap in the ego's lane fell below
+  the follower's minGap (what SUMO's default rule registers as a collision);
 - Ene-D: net driving energy over distance (kWh/100 km; SUMO's battery device on ``sumo``,
   the foundation's model on ``highway``); Ene-P: perception energy over distance
   (kWh/100 km, emulated FLOPs / eta), the difficulty classifier's share included when one
@@ -45,6 +47,7 @@ class EpisodeMetrics:
         self.dec_sum, self.dec_steps = 0.0, 0
         self.collided = False
         self.collision: dict[str, Any] | None = None  # the backend's record of it
+        self.near_miss_steps = 0  # steps with a gap below the follower's minGap
         self.lane_changes = 0
         self.last_lane: int | None = None
         self.switches = 0  # configuration changes after the first choice
@@ -73,8 +76,10 @@ class EpisodeMetrics:
         collided: bool,
         lane_change: bool,
         lane: int,
+        near_miss: bool = False,
     ) -> None:
         self.steps += 1
+        self.near_miss_steps += int(near_miss)
         self.unsafe_steps += int(0.0 <= ttc_s < ttc_threshold_s)
         self.speed_sum += speed_mps
         self.abs_jerk_sum += abs(jerk_mps3)
@@ -139,6 +144,7 @@ class EpisodeMetrics:
             "dec_sum": self.dec_sum,
             "dec_steps": self.dec_steps,
             "collided": self.collided,
+            "near_miss_steps": self.near_miss_steps,
             "distance_km": distance_km,
             "energy_wh": energy_wh,
             "perception_flops": perception_flops,
@@ -171,6 +177,10 @@ def summarise(episodes: list[dict[str, Any]], device) -> dict[str, float]:
         "ac": sum(e["abs_jerk_sum"] for e in episodes) / steps if steps else math.nan,
         "dec": sum(e["dec_sum"] for e in episodes) / dec_steps if dec_steps else 0.0,
         "collisions": sum(int(e["collided"]) for e in episodes),
+        # a gap below the follower's minGap without contact: SUMO's default rule's collision
+        "near_misses": sum(
+            int(e.get("near_miss_steps", 0) > 0 and not e["collided"]) for e in episodes
+        ),
         "ene_d": ene_d,
         "ene_d_steady": ene_d_steady,
         "ene_p": ene_p,

@@ -36,7 +36,13 @@ class Published:
     maoe: float | None = spec(None, help="mean orientation error (rad)", min=0.0)
     mave: float | None = spec(None, help="mean velocity error (m/s)", min=0.0)
     maae: float | None = spec(None, help="mean attribute error", min=0.0, max=1.0)
-    split: str = spec("val", help="nuScenes split of the figures", choices=["val", "test"])
+    split: str = spec(
+        "val",
+        help="nuScenes split of the figures: every emulator is calibrated on validation "
+        "figures; where only a test figure is published, derive its validation equivalent "
+        "and say how in `derivation`",
+        choices=["val"],
+    )
     source: str = spec("", help="where the figures are published")
     derivation: str = spec("", help="how missing figures were derived, if any")
 

@@ -255,9 +255,10 @@ def _why(summary: dict[str, Any]) -> list[str]:
                 )
             )
         bullets.append(
-            f"**Collisions**, SUMO's records: {text}. A collision counts once the follower's "
-            "gap falls below its minGap (SUMO's rule; `world.collision_min_gap_factor=0` "
-            f"counts contact only).{truth}"
+            f"**Collisions**, SUMO's records: {text}. A collision is contact by default "
+            "(`world.collision_min_gap_factor: 0`); under SUMO's default rule (null) a gap "
+            "below the follower's minGap counts too, which records with a rear-end before "
+            f"contact show.{truth}"
         )
     if not bullets:
         return []

@@ -33,6 +33,7 @@ METRIC_KEYS = (
     "ac",
     "dec",
     "collisions",
+    "near_misses",
     "episodes",
     "ene_q",
     "switches_per_km",
@@ -49,6 +50,7 @@ COLUMNS = (  # (key, header, format)
     ("ac", "AC (m/s^3)", ".2f"),
     ("dec", "DEC (m/s^2)", ".2f"),
     ("collisions", "collisions", "d"),
+    ("near_misses", "near-misses (gap < minGap, no contact)", "d"),
     ("perception_nds", "perception NDS (scored in the loop)", ".3f"),
     ("episodes", "episodes", "d"),
 )

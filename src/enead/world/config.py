@@ -225,10 +225,10 @@ class WorldConfig:
         0.4, help="sublane resolution when a policy drives", unit="m", exclusive_min=0.0, max=2.0
     )
     collision_min_gap_factor: float | None = spec(
-        None,
+        0.0,
         help="SUMO's --collision.mingap-factor: a collision is registered once a follower's "
-        "gap falls below this fraction of its minGap; null = SUMO's default (the whole minGap, "
-        "2.5 m for the ego), 0 = only physical contact",
+        "gap falls below this fraction of its minGap; 0 = only physical contact (the default: "
+        "a collision is contact), null = SUMO's default (the whole minGap, 2.5 m for the ego)",
         min=0.0,
         max=1.0,
     )

@@ -31,6 +31,9 @@ ROUTE_ID = "highway_route"
 CLASS_INDEX = {name: index for index, name in enumerate(VEHICLE_CLASSES)}
 # Kia Soul EV 2020 body (the energy model's vehicle): 4195 x 1800 x 1605 mm.
 EGO_SIZE_M = (4.195, 1.8, 1.605)
+# SUMO's default minGap of the ego's vType (passenger): the gap its default rule registers a
+# collision below when the ego follows (world.collision_min_gap_factor = null)
+EGO_MIN_GAP_M = 2.5
 
 
 @dataclass
@@ -68,6 +71,7 @@ class _VehicleType:
     vehicle_class: int
     size_lwh: tuple[float, float, float]
     max_speed: float
+    min_gap_m: float = 2.5
 
 
 @dataclass
@@ -255,11 +259,14 @@ class HighwaySimulation:
                 sumo.vehicletype.setHeight(type_id, size[2])
                 sumo.vehicletype.setTau(type_id, float(rng.uniform(*drivers.tau_s)))
                 sumo.vehicletype.setImperfection(type_id, float(rng.uniform(*drivers.sigma)))
-                sumo.vehicletype.setMinGap(type_id, float(rng.uniform(*drivers.min_gap_m)))
+                min_gap = float(rng.uniform(*drivers.min_gap_m))
+                sumo.vehicletype.setMinGap(type_id, min_gap)
                 sumo.vehicletype.setSpeedFactor(type_id, vehicle.speed_factor * weather)
                 sumo.vehicletype.setSpeedDeviation(type_id, drivers.speed_deviation)
                 types.append(
-                    _VehicleType(type_id, CLASS_INDEX[name], tuple(size), vehicle.max_speed_mps)
+                    _VehicleType(
+                        type_id, CLASS_INDEX[name], tuple(size), vehicle.max_speed_mps, min_gap
+                    )
                 )
             self._types[name] = types
         self._class_names = list(world.classes)
@@ -507,6 +514,11 @@ class HighwaySimulation:
     def measured_density(self) -> list[float]:
         """Densities (veh/km/lane) measured around the ego at each control period."""
         return list(self._window.measured)
+
+    def min_gap_m(self, track: int) -> float:
+        """The minGap of vehicle ``track`` (a neighbour's track id): the gap below which
+        SUMO's default rule registers a collision when it follows."""
+        return self._vehicles[f"v{track}"].min_gap_m
 
     def ego_collided(self) -> bool:
         return EGO_ID in self.libsumo.simulation.getCollidingVehiclesIDList()

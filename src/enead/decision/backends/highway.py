@@ -33,7 +33,7 @@ from enead.config.schemas import VehicleEnergyParams
 from enead.energy.driving import driving_energy
 from enead.world.config import VEHICLE_CLASSES, WorldConfig
 from enead.world.scenario import ScenarioSpec
-from enead.world.sim import EGO_SIZE_M, EgoState, Neighbours
+from enead.world.sim import EGO_MIN_GAP_M, EGO_SIZE_M, EgoState, Neighbours
 
 FRAME_HZ = 20
 ROAD_LENGTH_M = 100_000.0  # long enough for any route
@@ -344,6 +344,10 @@ class HighwayBackend:
             speed_mps=np.array([r[5] for r in rows], dtype=float),
             lateral_speed_mps=np.array([r[6] for r in rows], dtype=float),
         )
+
+    def min_gap_m(self, track: int) -> float:
+        """highway-env's vehicles carry no minGap: SUMO's default, for the near-miss count."""
+        return EGO_MIN_GAP_M
 
     def collided(self) -> bool:
         return bool(self.ego_vehicle.crashed)

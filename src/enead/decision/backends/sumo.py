@@ -49,6 +49,9 @@ class SumoBackend:
     def neighbours(self) -> Neighbours:
         return self.sim.neighbours()
 
+    def min_gap_m(self, track: int) -> float:
+        return self.sim.min_gap_m(track)
+
     def collided(self) -> bool:
         return self.sim.ego_collided()
 
