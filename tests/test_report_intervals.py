@@ -239,3 +239,39 @@ def test_agents_are_compared_route_by_route_in_the_decision_section(tmp_path):
     write_report(tmp_path)
     report = (tmp_path / "report.md").read_text()
     assert "| rpdqn | TTC-R: EneAD - other (%) |" in report
+
+
+def test_the_shield_is_compared_with_the_same_network_route_by_route(tmp_path):
+    """EneAD under the shield against itself on the same 30 routes: 8 collided routes
+    without it, 0 with it, is fewer (met); the same speeds are within 5 %; an agent driven
+    without the shield has no comparison."""
+    rng = np.random.default_rng(3)
+    plain = route_episodes(rng, 30, ene_p=0.3, ene_d=15.0, unsafe=0.05)
+    shielded = [dict(e, unsafe_steps=e["unsafe_steps"] // 2) for e in plain]
+    for e in plain[:8]:
+        e["collided"] = True
+    for name, test_shielded in (("enead", shielded), ("rpdqn", None)):
+        folder = tmp_path / "decision" / name
+        folder.mkdir(parents=True)
+        job = {
+            "test": {"overall": pool_like(plain)},
+            "test_shielded": None
+            if test_shielded is None
+            else {"overall": pool_like(test_shielded), "episodes": test_shielded},
+            "training": {"frames": 1000, "seconds": 10.0},
+            "episodes": plain,
+        }
+        (folder / "metrics.json").write_text(json.dumps(job))
+    from enead.report.claims import shield_claims
+    from enead.report.summary import load_jobs
+
+    claims = shield_claims(load_jobs(tmp_path / "decision"))
+    assert list(claims) == ["enead"]
+    share = claims["enead"]["collision_share"]
+    assert share["estimate"] == pytest.approx(-8 / 30) and share["verdict"] == "met"
+    assert claims["enead"]["ttc_r"]["verdict"] == "met" and claims["enead"]["ttc_r"]["pairs"] == 30
+    assert claims["enead"]["vel"]["estimate"] == pytest.approx(0.0)
+    summary = write_report(tmp_path)
+    assert summary["shield_claims"]["enead"]["collision_share"]["verdict"] == "met"
+    report = (tmp_path / "report.md").read_text()
+    assert "| enead | collided routes: shielded - unshielded (share) | -0.267 |" in report

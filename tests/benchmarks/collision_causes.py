@@ -184,7 +184,7 @@ def explain(trace: list[dict], episode: dict, settings: EnvSettings, gamma: floa
     }
 
 
-def analyse(run_dir: Path, ground_truth: bool) -> dict:
+def analyse(run_dir: Path, ground_truth: bool, shield: bool = False) -> dict:
     env_settings, shared, cache_dir, agent = run_settings(run_dir)
     if ground_truth:
         perception = replace(env_settings.perception, mode="ground_truth")
@@ -200,10 +200,16 @@ def analyse(run_dir: Path, ground_truth: bool) -> dict:
         levels=shared["levels"],
     )
     policy, gamma = load_policy(run_dir / "policy.pt"), float(agent.get("gamma", 0.9))
+    if shield:
+        from enead.decision.agents.shield import Shielded, ShieldSettings
+
+        range_m = shared["world"].sensor.range_m
+        policy = Shielded(policy, ShieldSettings(), range_m, env_settings.accel_scale_mps2)
     beta_1 = float(agent.get("target_penalty", 0.0))
-    collisions, steps, rewards, gaps = [], 0, [], []
+    collisions, steps, rewards, gaps, episodes = [], 0, [], [], []
     for route in range(len(env.routes)):
         trace, episode = drive(env, policy, route, route)  # the decision stage's seeds
+        episodes.append(episode)
         steps += len(trace)
         rewards += [s["reward"] for s in trace]
         gaps += [s["greedy_gap2"] for s in trace]
@@ -214,6 +220,7 @@ def analyse(run_dir: Path, ground_truth: bool) -> dict:
     return {
         "run": str(run_dir),
         "perception": "ground_truth" if ground_truth else env_settings.perception.mode,
+        "shield": shield,
         "routes": len(env.routes),
         "steps": steps,
         "gamma": gamma,
@@ -224,14 +231,21 @@ def analyse(run_dir: Path, ground_truth: bool) -> dict:
         "penalty_per_step": beta_1 * float(np.mean(gaps)),
         "collisions": collisions,
         "causes": dict(Counter(c["cause"] for c in collisions)),
+        "near_misses": sum(int(e["near_miss_steps"] > 0 and not e["collided"]) for e in episodes),
+        "ttc_r": 100.0 * sum(e["unsafe_steps"] for e in episodes) / max(steps, 1),
+        "vel": sum(e["speed_sum"] for e in episodes) / max(steps, 1),
+        "episodes": [{k: v for k, v in e.items() if k != "scored_boxes"} for e in episodes],
     }
 
 
 def report(result: dict) -> str:
     over_horizon = result["penalty_per_step"] * result["gamma"] / (1 - result["gamma"])
     lines = [
-        f"## {result['run']} ({result['perception']})",
-        f"{len(result['collisions'])} collisions on {result['routes']} test routes; "
+        f"## {result['run']} ({result['perception']}"
+        f"{', under the shield' if result['shield'] else ''})",
+        f"{len(result['collisions'])} collisions and {result['near_misses']} near-misses on "
+        f"{result['routes']} test routes (TTC-R {result['ttc_r']:.2f} %, VEL "
+        f"{result['vel']:.2f} m/s); "
         f"gamma {result['gamma']} = a horizon of {result['horizon_s']:.1f} s; mean step "
         f"reward {result['mean_step_reward']:.3f}, collision weight {result['collision_weight']}; "
         f"beta_1 {result['beta_1']}: a greedy price of {result['penalty_per_step']:.3f} per step "
@@ -251,11 +265,38 @@ def report(result: dict) -> str:
     return "\n".join(lines)
 
 
+def shield_comparison(plain: dict, shielded: dict) -> str:
+    """The shielded drives against the plain ones, paired by route (enead.report.intervals)."""
+    from enead.report.claims import SHIELD_LABELS
+    from enead.report.intervals import claim
+
+    lines = ["| comparison | estimate | 95 % interval | verdict |", "|---|---|---|---|"]
+    for metric, comparison, bound, direction in (
+        ("collision_share", "difference", 0.0, "<="),
+        ("ttc_r", "difference", 0.0, "<="),
+        ("vel", "pct_change", -5.0, ">="),
+    ):
+        result = claim(
+            shielded["episodes"], plain["episodes"], metric, comparison, bound, direction
+        )
+        low, high = result["ci95"]
+        lines.append(
+            f"| {SHIELD_LABELS[metric][0]} | {result['estimate']:+.3f} "
+            f"| [{low:+.3f}, {high:+.3f}] ({result['pairs']} routes) | {result['verdict']} |"
+            if low is not None
+            else f"| {SHIELD_LABELS[metric][0]} | {result['estimate']:+.3f} | - | - |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str]) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("runs", nargs="+", type=Path, help="decision run folders")
     parser.add_argument("--json", type=Path, help="write every result here too")
     parser.add_argument("--emulated-only", action="store_true", help="skip the ground-truth drive")
+    parser.add_argument(
+        "--shield", action="store_true", help="drive each set-up under the safety shield too"
+    )
     arguments = parser.parse_args(argv)
     for run in arguments.runs:
         if not (run / "policy.pt").is_file() or not (run / "config_effective.yaml").is_file():
@@ -264,8 +305,11 @@ def main(argv: list[str]) -> None:
     results = []
     for run in arguments.runs:
         for ground_truth in (False,) if arguments.emulated_only else (False, True):
-            results.append(analyse(run, ground_truth))
-            print(report(results[-1]), "\n", flush=True)
+            for shield in (False, True) if arguments.shield else (False,):
+                results.append(analyse(run, ground_truth, shield))
+                print(report(results[-1]), "\n", flush=True)
+            if arguments.shield:
+                print(shield_comparison(results[-2], results[-1]), "\n", flush=True)
     if arguments.json:
         arguments.json.write_text(json.dumps(results, indent=1, default=float) + "\n")
 

@@ -411,6 +411,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         shielded = {
             **aggregate(drives, device),
             "collided_routes": [e["route"] for e in drives if e["collided"]],
+            "episodes": without_scored_boxes(drives),  # paired with `episodes` by route
         }
     result = {
         "emulated": True,

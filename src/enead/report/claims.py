@@ -99,6 +99,27 @@ def agent_claims(jobs: dict[str, dict[str, Any]], ours: str = "enead") -> dict[s
     return out
 
 
+def shield_claims(jobs: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """Each agent under the safety shield against itself without it, on the same test routes
+    and seeds (``test_shielded.episodes`` against ``episodes``): fewer collided routes
+    (difference <= 0), TTC-R no higher, VEL within 5 %; agents the decision stage did not
+    drive under the shield are left out."""
+    out = {}
+    for name, job in jobs.items():
+        plain = usable(job.get("episodes"))
+        shielded = usable((job.get("test_shielded") or {}).get("episodes"))
+        if not plain or not shielded:
+            continue
+        out[name] = {
+            "collision_share": intervals.claim(
+                shielded, plain, "collision_share", "difference", 0.0, "<="
+            ),
+            "ttc_r": intervals.claim(shielded, plain, "ttc_r", "difference", 0.0, "<="),
+            "vel": intervals.claim(shielded, plain, "vel", "pct_change", -5.0, ">="),
+        }
+    return out
+
+
 def _collisions(episodes: list[dict[str, Any]]) -> dict[str, Any]:
     """A count, not an estimate: met only with none; the share's exact interval beside it."""
     count = sum(int(e["collided"]) for e in episodes)
@@ -301,21 +322,38 @@ def claims_table(t: dict[str, Any]) -> list[str]:
     )
 
 
-def agent_claims_table(claims: dict[str, Any]) -> list[str]:
-    """EneAD's policy against each other agent, metric by metric, with paired intervals."""
+AGENT_LABELS = {
+    "ttc_r": ("TTC-R: EneAD - other (%)", "+.2f"),
+    "vel": ("VEL: EneAD vs other (%, claim >= -5)", "+.2f"),
+    "ac": ("AC: EneAD - other (m/s^3)", "+.3f"),
+    "dec": ("DEC: EneAD - other (m/s^2)", "+.3f"),
+    "collision_share": ("collided routes: EneAD - other (share)", "+.3f"),
+}
+SHIELD_LABELS = {
+    "collision_share": ("collided routes: shielded - unshielded (share)", "+.3f"),
+    "ttc_r": ("TTC-R: shielded - unshielded (%)", "+.2f"),
+    "vel": ("VEL: shielded vs unshielded (%, claim >= -5)", "+.2f"),
+}
+
+
+def shield_claims_table(claims: dict[str, Any]) -> list[str]:
+    """Each agent under the shield against itself without it, with paired intervals."""
     if not claims:
         return []
-    label = {
-        "ttc_r": ("TTC-R: EneAD - other (%)", "+.2f"),
-        "vel": ("VEL: EneAD vs other (%, claim >= -5)", "+.2f"),
-        "ac": ("AC: EneAD - other (m/s^3)", "+.3f"),
-        "dec": ("DEC: EneAD - other (m/s^2)", "+.3f"),
-        "collision_share": ("collided routes: EneAD - other (share)", "+.3f"),
-    }
+    rows = _claim_rows(claims, SHIELD_LABELS)
+    return table(["agent", "comparison", "estimate", "95 % interval", "verdict"], rows) + [
+        "The same network on the same test routes and seeds, every action through the "
+        "safety shield (enead.decision.agents.shield) or not; beyond the paper, whose table "
+        "is the unshielded one.",
+        "",
+    ]
+
+
+def _claim_rows(claims: dict[str, Any], labels: dict[str, tuple[str, str]]) -> list[list[str]]:
     rows = []
     for agent, metrics in claims.items():
         for key, claim in metrics.items():
-            name, form = label[key]
+            name, form = labels[key]
             rows.append(
                 [
                     agent,
@@ -325,6 +363,14 @@ def agent_claims_table(claims: dict[str, Any]) -> list[str]:
                     claim["verdict"] or "- (no interval)",
                 ]
             )
+    return rows
+
+
+def agent_claims_table(claims: dict[str, Any]) -> list[str]:
+    """EneAD's policy against each other agent, metric by metric, with paired intervals."""
+    if not claims:
+        return []
+    rows = _claim_rows(claims, AGENT_LABELS)
     return table(["other agent", "comparison", "estimate", "95 % interval", "verdict"], rows) + [
         "Paired by test route (band, route, seed): the intervals cover the routes drawn, not "
         "the training seed (one per agent in this run; the three-seed table below covers "

@@ -7,6 +7,7 @@ import shutil
 
 from enead.report.claims import (
     agent_claims_table,
+    shield_claims_table,
 )
 from enead.report.end_to_end_section import knobs_text
 from enead.report.figures import requirement_plot, tuning_curve
@@ -231,6 +232,7 @@ def decision_section(lines, root, summary, figures, tables) -> None:
     lines += _table(header, rows)
     _csv(tables / "decision.csv", header, rows)
     lines += agent_claims_table(summary["decision_claims"])
+    lines += shield_claims_table(summary.get("shield_claims") or {})
     lines += [
         "Paper (CARLA): EneAD TTC-R 2.13 %, VEL 18.38, AC 0.92, DEC 0.44; RBP-DQN 3.45 %, "
         "18.31, 1.14, 0.52. Collisions on ground truth: the same network on the same routes "

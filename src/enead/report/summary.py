@@ -17,6 +17,7 @@ from enead.report.claims import (
     interval_claims,
     judged,
     premises,
+    shield_claims,
 )
 
 BANDS = ("low", "medium", "high", "overall")
@@ -165,6 +166,7 @@ def summarise(root: Path) -> dict[str, Any]:
         "perception_nds_per_true_level": per_level,
         "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "decision_claims": agent_claims(load_jobs(root / "decision")),
+        "shield_claims": shield_claims(load_jobs(root / "decision")),
         "requirements_met_per_level": tuned_requirements_met(root),
         # the paper's claims, judged by their paired intervals, with what each rests on
         "targets": targets,
