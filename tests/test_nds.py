@@ -136,3 +136,105 @@ def test_bad_boxes_are_named():
             np.zeros(1, int),
             np.zeros(1, int),
         )
+
+
+ORIGIN = np.array([613.27, 1641.93])  # a global frame: the ego far from (0, 0)
+
+
+def global_boxes(xy, frame=None, score=None):
+    n = len(xy)
+    return Boxes(
+        np.zeros(n, dtype=int) if frame is None else frame,
+        np.column_stack([xy, np.ones(n)]),
+        np.full((n, 3), 2.0),
+        np.zeros(n),
+        np.zeros((n, 2)),
+        np.zeros(n, dtype=int),
+        np.ones(n, dtype=int),
+        score,
+    )
+
+
+def test_the_range_filter_is_the_devkits_ego_dist_on_the_circle():
+    """Boxes placed on the 50 m circle around an ego pose in a global frame: the filter keeps
+    exactly the boxes the devkit's DetectionBox.ego_dist keeps; np.hypot (the filter before
+    2026-12-18) keeps others, so the case can tell them apart."""
+    from enead.perception.nds import to_eval_boxes
+
+    angle = np.random.default_rng(0).uniform(-np.pi, np.pi, 400)
+    xy = ORIGIN + 50.0 * np.column_stack([np.cos(angle), np.sin(angle)])
+    boxes = global_boxes(xy)
+    origin = ORIGIN[None, :]
+    kept = boxes.in_range(origin)
+    devkit = [b.ego_dist < 50.0 for b in to_eval_boxes(boxes, 1, False, origin).all]
+    assert len(kept) == sum(devkit) and 0 < len(kept) < len(boxes)
+    offset = xy - ORIGIN
+    assert (np.hypot(offset[:, 0], offset[:, 1]) < 50.0).sum() != sum(devkit)
+
+
+def _distances(a, b):
+    """(sqrt(dx*dx + dy*dy), the devkit's np.linalg.norm of each 2-vector) between rows."""
+    d = a - b
+    return np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1]), np.array([np.linalg.norm(v) for v in d])
+
+
+def _decisive(rng, draw, wanted: int, batch: int = 50_000):
+    """Rows of ``draw(rng, batch)`` where its decision differs by formula (about 1 in 10^4)."""
+    found = []
+    for _ in range(20):
+        rows, split = draw(rng, batch)
+        found += [tuple(r[i] for r in rows) for i in np.flatnonzero(split)]
+        if len(found) >= wanted:
+            return found[:wanted]
+    raise AssertionError("no decisive case drawn")
+
+
+def _on_threshold(threshold):
+    def draw(rng, n):
+        gt = ORIGIN + rng.uniform(-30, 30, (n, 2))
+        angle = rng.uniform(-np.pi, np.pi, n)
+        det = gt + threshold * np.column_stack([np.cos(angle), np.sin(angle)])
+        plain, norm = _distances(det, gt)
+        return (gt, det), (plain < threshold) != (norm < threshold)
+
+    return draw
+
+
+def _between_two(rng, n):
+    det = ORIGIN + rng.uniform(-30, 30, (n, 2))
+    a, b = (
+        det + 1.3 * np.column_stack([np.cos(t), np.sin(t)])
+        for t in rng.uniform(-np.pi, np.pi, (2, n))
+    )
+    (plain_a, norm_a), (plain_b, norm_b) = _distances(det, a), _distances(det, b)
+    return (det, a, b), (plain_a < plain_b) != (norm_a < norm_b)
+
+
+def test_matches_at_the_thresholds_and_ties_are_the_devkits():
+    """Detections a threshold away from their ground truth where np.linalg.norm (the devkit's
+    center_distance) and sqrt(dx*dx + dy*dy) fall on opposite sides of it, and detections
+    between two ground-truth boxes that the two formulas rank apart, in a global frame (drawn
+    until decisive; one case per frame): the metrics equal the devkit's."""
+    rng = np.random.default_rng(1)
+    cases = [
+        ("threshold", c) for t in (0.5, 1.0, 2.0, 4.0) for c in _decisive(rng, _on_threshold(t), 2)
+    ]
+    cases += [("rivals", c) for c in _decisive(rng, _between_two, 8)]
+    gt_xy, det_xy, gt_frame, gt_size = [], [], [], []
+    for frame, (kind, case) in enumerate(cases):
+        if kind == "threshold":
+            gt_xy.append(case[0])
+            det_xy.append(case[1])
+            gt_frame.append(frame)
+            gt_size.append(2.0)
+        else:  # the rivals differ in size, so which one matched shows in the scale error
+            det_xy.append(case[0])
+            gt_xy += [case[1], case[2]]
+            gt_frame += [frame, frame]
+            gt_size += [2.0, 3.0]
+    frames = len(cases)
+    gt = global_boxes(np.array(gt_xy), np.array(gt_frame))
+    gt.size_wlh[:] = np.array(gt_size)[:, None]
+    det = global_boxes(np.array(det_xy), np.arange(frames), rng.uniform(0.2, 1.0, frames))
+    origin = np.repeat(ORIGIN[None, :], frames, axis=0)
+    assert_same(vehicle_metrics(gt, det, frames, origin), devkit_metrics(gt, det, frames, origin))

@@ -162,3 +162,38 @@ def test_more_boxes_than_the_devkit_allows_per_sample_are_refused(backend, tmp_p
             load_prediction(str(path), 500, DetectionBox)
         with pytest.raises(ResultsFileError, match=r"has 501 boxes; nuScenes allows at most 500"):
             read_results(path)
+
+
+def test_boxes_on_the_range_circle_count_as_the_devkit_counts_them(backend, tmp_path):
+    """50 extra cars per sample placed on the 50 m circle around the sample's ego pose (in
+    nuScenes' global frame): the devkit keeps those its ego_dist puts below 50 m, and so
+    does the backend (before 2026-12-18 it filtered in the ego frame with np.hypot: another
+    count, another NDS)."""
+    from nuscenes.eval.common.loaders import add_center_dist, filter_eval_boxes, load_prediction
+    from nuscenes.eval.detection.data_classes import DetectionBox
+
+    plain = json.loads(results_file(tmp_path / "plain.json", backend).read_text())["results"]
+    rng = np.random.default_rng(5)
+    (scene,) = backend.scenes
+    results = {}
+    for token, ego in zip(scene.sample_tokens, scene.ego_xy, strict=True):
+        angle = rng.uniform(-np.pi, np.pi, 50)
+        ring = [
+            {
+                **plain[token][0],
+                "translation": [ego[0] + 50 * np.cos(a), ego[1] + 50 * np.sin(a), 1.0],
+                "detection_score": 0.9,
+            }
+            for a in angle
+        ]
+        results[token] = plain[token] + ring
+    path = tmp_path / "ring.json"
+    path.write_text(json.dumps({"meta": {"use_lidar": True}, "results": results}))
+    pred, _ = load_prediction(str(path), 500, DetectionBox, verbose=False)
+    kept = filter_eval_boxes(
+        backend.nusc, add_center_dist(backend.nusc, pred), backend.class_range, verbose=False
+    )
+    ring_kept = len(kept.all) - sum(len(v) for v in plain.values())
+    assert 0 < ring_kept < 50 * scene.frames  # the circle splits: the case is sharp
+    ours = backend.evaluate(Configuration("bevfusion", 0, "linear"), {"bevfusion": path})
+    assert ours.vehicle_nds == pytest.approx(devkit_vehicle_nds(backend, path), abs=1e-9)

@@ -94,11 +94,14 @@ class ConfigurationResult:
         seconds: float,
         distance_km: float,
         device: DeviceProfile,
+        origin_xy: NDArray | None = None,
     ) -> ConfigurationResult:
-        """Vehicle NDS over all frames of the sequences, and the cost of ``flops``."""
+        """Vehicle NDS over all frames of the sequences, and the cost of ``flops``;
+        ``origin_xy``: the ego's (x, y) per frame (sequences concatenated) for boxes in a
+        global frame (enead.perception.nds.vehicle_metrics)."""
         gt, n = concat_frames(gts, frames)
         det, _ = concat_frames(detections, frames)
-        metrics = vehicle_metrics(gt, det, n)
+        metrics = vehicle_metrics(gt, det, n, origin_xy)
         return cls(
             configuration=configuration,
             vehicle_nds=metrics.nds,

@@ -14,7 +14,14 @@ mean over the vehicle classes present in the ground truth: "vehicle NDS". Settin
 devkit's detection_cvpr_2019: class range 50 m (car, truck, bus), centre-distance thresholds
 0.5 / 1 / 2 / 4 m, TP errors at 2 m, min recall and precision 0.1, mAP weight 5.
 
-Boxes are in the ego frame, so a box's distance from the ego is the norm of its (x, y).
+Boxes are in the ego frame, so a box's distance from the ego is the norm of its (x, y); or
+in a global frame with the ego's position per frame given (``origin_xy``, as the results-file
+backend keeps nuScenes' own coordinates). Both comparisons that decide which box counts are
+made with the devkit's own float operations: the 50 m filter as its ``ego_dist`` (the square
+root of the summed squares of the offset from the ego pose), and a match distance as its
+``center_distance`` (``np.linalg.norm`` of the 2-vector, a dot product that can round apart
+from ``sqrt(dx*dx + dy*dy)`` by one ulp) wherever one ulp could change the match: within a
+few ulps of a threshold or of a rival's distance.
 """
 
 from __future__ import annotations
@@ -114,9 +121,15 @@ class Boxes:
     def select(self, mask: NDArray) -> Boxes:
         return Boxes.trusted(**{name: getattr(self, name)[mask] for name in BOX_FIELDS})
 
-    def in_range(self) -> Boxes:
-        """The devkit's class-range filter: distance from the ego below 50 m."""
-        return self.select(np.hypot(self.translation[:, 0], self.translation[:, 1]) < CLASS_RANGE_M)
+    def in_range(self, origin_xy: NDArray | None = None) -> Boxes:
+        """The devkit's class-range filter: distance from the ego below 50 m, computed as its
+        ``DetectionBox.ego_dist`` (sqrt of the summed squares of the offset from the ego;
+        np.hypot rounds differently on the circle). ``origin_xy``: the ego's (x, y) per frame
+        when the boxes are in a global frame; None for boxes in the ego frame."""
+        dx, dy = self.translation[:, 0], self.translation[:, 1]
+        if origin_xy is not None:
+            dx, dy = dx - origin_xy[self.frame, 0], dy - origin_xy[self.frame, 1]
+        return self.select(np.sqrt(dx**2 + dy**2) < CLASS_RANGE_M)
 
 
 def concat_frames(boxes: list[Boxes], frames: list[int]) -> tuple[Boxes, int]:
@@ -175,8 +188,18 @@ class DetectionMetrics:
 # --------------------------------------------------------------------------------------------
 # the devkit's own functions (the reference)
 # --------------------------------------------------------------------------------------------
-def to_eval_boxes(boxes: Boxes, frames: int, detections: bool):
-    """The devkit's EvalBoxes of DetectionBox, one sample per frame ("f<index>")."""
+def _devkit_in_range(eval_boxes):
+    """The distance step of the devkit's filter_eval_boxes (its other steps need a nuScenes
+    database: boxes without points, bike racks; neither applies to emulated vehicles)."""
+    for token in eval_boxes.sample_tokens:
+        eval_boxes.boxes[token] = [b for b in eval_boxes[token] if b.ego_dist < CLASS_RANGE_M]
+    return eval_boxes
+
+
+def to_eval_boxes(boxes: Boxes, frames: int, detections: bool, origin_xy=None):
+    """The devkit's EvalBoxes of DetectionBox, one sample per frame ("f<index>"), each box's
+    ``ego_translation`` its offset from the ego (``origin_xy`` per frame, or the origin) as
+    the devkit's add_center_dist computes it."""
     from nuscenes.eval.common.data_classes import EvalBoxes
     from nuscenes.eval.detection.data_classes import DetectionBox
     from pyquaternion import Quaternion
@@ -192,7 +215,7 @@ def to_eval_boxes(boxes: Boxes, frames: int, detections: bool):
                 size=tuple(float(v) for v in boxes.size_wlh[i]),
                 rotation=tuple(float(v) for v in rotation.elements),
                 velocity=tuple(float(v) for v in boxes.velocity[i]),
-                ego_translation=(0.0, 0.0, 0.0),
+                ego_translation=_ego_translation(boxes.translation[i], boxes.frame[i], origin_xy),
                 detection_name=VEHICLE_CLASSES[int(boxes.class_id[i])],
                 detection_score=float(boxes.score[i]) if detections else -1.0,
                 attribute_name=ATTRIBUTES[int(boxes.attribute[i])],
@@ -203,14 +226,17 @@ def to_eval_boxes(boxes: Boxes, frames: int, detections: bool):
     return eval_boxes
 
 
-def devkit_metrics(gt: Boxes, detections: Boxes, frames: int) -> DetectionMetrics:
-    """Vehicle metrics computed by nuscenes-devkit's accumulate / calc_ap / calc_tp."""
+def devkit_metrics(
+    gt: Boxes, detections: Boxes, frames: int, origin_xy: NDArray | None = None
+) -> DetectionMetrics:
+    """Vehicle metrics computed by nuscenes-devkit's range filter (its boxes' ``ego_dist``)
+    and its accumulate / calc_ap / calc_tp."""
     from nuscenes.eval.common.utils import center_distance
     from nuscenes.eval.detection.algo import accumulate, calc_ap, calc_tp
 
-    gt, detections = gt.in_range(), detections.in_range()
-    gt_boxes = to_eval_boxes(gt, frames, detections=False)
-    pred_boxes = to_eval_boxes(detections, frames, detections=True)
+    gt_boxes = _devkit_in_range(to_eval_boxes(gt, frames, False, origin_xy))
+    pred_boxes = _devkit_in_range(to_eval_boxes(detections, frames, True, origin_xy))
+    gt = gt.in_range(origin_xy)  # the classes present (the same boxes: tests check it)
     per_class = {}
     for class_id in np.unique(gt.class_id):
         name = VEHICLE_CLASSES[int(class_id)]
@@ -222,6 +248,13 @@ def devkit_metrics(gt: Boxes, detections: Boxes, frames: int) -> DetectionMetric
         errors = {m: calc_tp(data[DIST_TH_TP], MIN_RECALL, m) for m in TP_METRICS}
         per_class[name] = ClassMetrics(ap, errors)
     return DetectionMetrics(per_class)
+
+
+def _ego_translation(translation, frame, origin_xy) -> tuple[float, float, float]:
+    if origin_xy is None:
+        return tuple(float(v) for v in translation)
+    x, y = (float(v) for v in origin_xy[int(frame)])
+    return (float(translation[0]) - x, float(translation[1]) - y, float(translation[2]))
 
 
 # --------------------------------------------------------------------------------------------
@@ -284,8 +317,8 @@ class _Matcher:
                 f = det_frame[at]
                 dx = det_x[at, None] - gt_x[f]
                 dy = det_y[at, None] - gt_y[f]
-                distance = np.sqrt(dx * dx + dy * dy)  # as np.linalg.norm of the 2-vector
-                self.steps.append((at, f, np.where(self.present[f], distance, np.inf)))
+                distance = np.where(self.present[f], _devkit_distance(dx, dy), np.inf)
+                self.steps.append((at, f, distance))
         self.size = len(det)
 
     def match(self, threshold: float) -> _Matches:
@@ -300,6 +333,34 @@ class _Matcher:
             gt_index[at[hit]] = self.gt_row[f[hit], best[hit]]
             free[f[hit], best[hit]] = False
         return _Matches(matched, gt_index, self.score, self.order)
+
+
+# how close (relative) a distance must be to a threshold or to a rival to be recomputed: a
+# few ulps (one ulp of a double is at most 2.2e-16 of the value)
+NEAR = 1e-15
+
+
+def _devkit_distance(dx: NDArray, dy: NDArray) -> NDArray:
+    """Centre distances (rows: detections, columns: ground truth; NaN where none) with the
+    devkit's ``center_distance`` value wherever one ulp could change a match.
+
+    The devkit takes np.linalg.norm of each 2-vector, a dot product that may round apart
+    from sqrt(dx*dx + dy*dy) by an ulp. That decides a match only near one of the four
+    thresholds (hit or miss) or near another distance of the same detection (which ground
+    truth is the nearest): those entries are recomputed with np.linalg.norm (a few per
+    evaluation, so the vectorised path keeps its speed)."""
+    distance = np.sqrt(dx * dx + dy * dy)
+    tolerance = NEAR * np.nan_to_num(distance, nan=0.0) + 1e-300
+    near = np.zeros(distance.shape, dtype=bool)
+    for threshold in DIST_THRESHOLDS:
+        near |= np.abs(distance - threshold) <= tolerance
+    if distance.shape[1] > 1:  # a rival within a few ulps: redo the detection's whole row
+        ranked = np.sort(distance, axis=1)  # NaN last
+        gaps = np.diff(ranked, axis=1) <= NEAR * ranked[:, 1:]
+        near |= gaps.any(axis=1)[:, None]
+    for i, j in zip(*np.nonzero(near & np.isfinite(distance)), strict=True):
+        distance[i, j] = np.linalg.norm(np.array([dx[i, j], dy[i, j]]))
+    return distance
 
 
 def _interp_errors(matches: _Matches, errors: NDArray, confidence: NDArray) -> NDArray:
@@ -361,8 +422,11 @@ def _class_metrics(gt: Boxes, det: Boxes, frames: int) -> ClassMetrics:
     return ClassMetrics(ap, tp_errors)
 
 
-def vehicle_metrics(gt: Boxes, detections: Boxes, frames: int) -> DetectionMetrics:
-    """Vehicle NDS, mAP and TP errors of ``detections`` against ``gt`` over ``frames``."""
+def vehicle_metrics(
+    gt: Boxes, detections: Boxes, frames: int, origin_xy: NDArray | None = None
+) -> DetectionMetrics:
+    """Vehicle NDS, mAP and TP errors of ``detections`` against ``gt`` over ``frames``;
+    ``origin_xy``: the ego's (x, y) per frame for boxes in a global frame (None: ego frame)."""
     if (
         len(gt)
         and int(gt.frame.max()) >= frames
@@ -370,7 +434,7 @@ def vehicle_metrics(gt: Boxes, detections: Boxes, frames: int) -> DetectionMetri
         and int(detections.frame.max()) >= frames
     ):
         raise ValueError(f"a box names a frame >= frames = {frames}")
-    gt, detections = gt.in_range(), detections.in_range()
+    gt, detections = gt.in_range(origin_xy), detections.in_range(origin_xy)
     if len(gt) == 0:
         raise ValueError("no ground-truth box within 50 m: NDS is undefined")
     per_class = {}

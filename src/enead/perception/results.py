@@ -7,8 +7,13 @@ truth of a nuScenes split read with nuscenes-devkit (``load_gt``, ``add_center_d
 ``filter_eval_boxes``), give the same knob evaluation as the emulated world: vehicle NDS
 over every sample (skipped ones filled), FLOPs per second from the zoo's cost, Ene-P over
 the ego's distance. Samples play the role of frames, at nuScenes' 2 Hz; ``linear`` filling
-moves boxes by the results' velocities through the ego poses. The ``prediction`` knob needs
-20 Hz tracks (its predictor is trained on them) and is refused here.
+moves boxes by the results' velocities. The ``prediction`` knob needs 20 Hz tracks (its
+predictor is trained on them) and is refused here.
+
+Boxes stay in nuScenes' global frame, as the devkit evaluates them: the 50 m filter is its
+``ego_dist`` from each sample's ego pose and match distances its ``center_distance`` on the
+global coordinates, with the same float operations (enead.perception.nds), so a box on the
+range circle or at a match threshold counts as the devkit counts it.
 
 Bad files fail with a message naming the record: malformed JSON (with its line), a missing
 or malformed field, an unknown class, a NaN outside a velocity (the devkit accepts a NaN velocity
@@ -28,7 +33,7 @@ from numpy.typing import NDArray
 
 from enead.config.schemas import DeviceProfile
 from enead.energy.perception import fp32_equivalent_flops
-from enead.perception.configuration import Configuration, ConfigurationResult, fill_linear
+from enead.perception.configuration import Configuration, ConfigurationResult, expand_rows
 from enead.perception.configuration import key_frames as knob_key_frames
 from enead.perception.nds import ATTRIBUTES, CLASS_RANGE_M, VEHICLE_CLASSES, Boxes
 from enead.perception.zoo import PerceptionConfig
@@ -126,22 +131,22 @@ class Scene:
         return len(self.sample_tokens)
 
 
-def _to_ego(
-    scene: Scene, frame: NDArray, translation: NDArray, yaw: NDArray, velocity: NDArray
-) -> tuple[NDArray, NDArray, NDArray]:
-    heading = scene.ego_heading_rad[frame]
-    cos, sin = np.cos(heading), np.sin(heading)
-    delta = translation[:, :2] - scene.ego_xy[frame]
-    xy = np.column_stack(
-        [cos * delta[:, 0] + sin * delta[:, 1], -sin * delta[:, 0] + cos * delta[:, 1]]
-    )
-    v = np.column_stack(
-        [cos * velocity[:, 0] + sin * velocity[:, 1], -sin * velocity[:, 0] + cos * velocity[:, 1]]
-    )
-    return (
-        np.column_stack([xy, translation[:, 2]]),
-        (yaw - heading + np.pi) % (2 * np.pi) - np.pi,
-        v,
+def fill_linear_global(scene: Scene, key: Boxes, key_of_frame: NDArray) -> Boxes:
+    """Every sample's boxes: its key sample's detections moved at their own velocity, in the
+    global frame (a box whose velocity nuScenes does not know stays where it was seen)."""
+    rows, target = expand_rows(key, key_of_frame)
+    dt = scene.time_s[target] - scene.time_s[key.frame[rows]]
+    moved = key.translation[rows].copy()
+    moved[:, :2] += np.nan_to_num(key.velocity[rows]) * dt[:, None]
+    return Boxes(
+        target,
+        moved,
+        key.size_wlh[rows],
+        key.yaw[rows],
+        key.velocity[rows],
+        key.class_id[rows],
+        key.attribute[rows],
+        key.score[rows],
     )
 
 
@@ -170,7 +175,8 @@ class NuScenesBackend:
         self.gt = self.ground_truth()
 
     def ground_truth(self) -> list[Boxes]:
-        """Per scene, the devkit's filtered ground truth (``gt_eval``) as vehicle Boxes."""
+        """Per scene, the devkit's filtered ground truth (``gt_eval``) as vehicle Boxes (global
+        frame)."""
         return [
             self._boxes(
                 scene, {t: [b.serialize() for b in self.gt_eval[t]] for t in scene.sample_tokens}
@@ -208,7 +214,7 @@ class NuScenesBackend:
         return scenes
 
     def _boxes(self, scene: Scene, per_sample: dict[str, list[dict]]) -> Boxes:
-        """Vehicle boxes of the scene's samples (nuScenes box records) in the ego frame."""
+        """Vehicle boxes of the scene's samples (nuScenes box records), in the global frame."""
         rows = []
         for frame, token in enumerate(scene.sample_tokens):
             for box in per_sample.get(token, []):
@@ -239,26 +245,20 @@ class NuScenesBackend:
                 np.zeros(0, int),
                 np.zeros(0),
             )
-        frame = np.array([r[0] for r in rows])
-        translation = np.array([r[1] for r in rows], dtype=float)
-        # NaN where nuScenes does not know a velocity: its error is skipped, as the devkit's
-        velocity = np.array([r[4] for r in rows], dtype=float)
-        centre, yaw, v = _to_ego(
-            scene, frame, translation, np.array([r[3] for r in rows]), velocity
-        )
         return Boxes(
-            frame,
-            centre,
+            np.array([r[0] for r in rows]),
+            np.array([r[1] for r in rows], dtype=float),
             np.array([r[2] for r in rows], dtype=float),
-            yaw,
-            v,
+            np.array([r[3] for r in rows], dtype=float),
+            # NaN where nuScenes does not know a velocity: its error is skipped, as the devkit's
+            np.array([r[4] for r in rows], dtype=float),
             np.array([r[5] for r in rows]),
             np.array([r[6] for r in rows]),
             np.array([r[7] for r in rows]),
         )
 
     def detections(self, path: str | Path) -> list[Boxes]:
-        """Per scene, the results file's vehicle boxes in the ego frame, checked."""
+        """Per scene, the results file's vehicle boxes (global frame), checked."""
         results = read_results(path)
         split = {t for scene in self.scenes for t in scene.sample_tokens}
         missing = sorted(split - set(results))
@@ -291,7 +291,9 @@ class NuScenesBackend:
         for scene, det in zip(self.scenes, detections, strict=True):
             mask, key_of_frame = knob_key_frames(scene.frames, configuration.skip)
             key = det.select(mask[det.frame])
-            filled.append(det if configuration.skip == 0 else fill_linear(scene, key, key_of_frame))
+            filled.append(
+                det if configuration.skip == 0 else fill_linear_global(scene, key, key_of_frame)
+            )
             frames.append(scene.frames)
             runs += int(mask.sum())
             interval = float(np.median(np.diff(scene.time_s))) if scene.frames > 1 else 0.5
@@ -300,8 +302,17 @@ class NuScenesBackend:
         flops = fp32_equivalent_flops(
             model.cost.gflops_per_run * 1e9 * runs, model.cost.precision, self.device
         )
+        origin_xy = np.concatenate([scene.ego_xy for scene in self.scenes])  # per sample
         return ConfigurationResult.score(
-            configuration, self.gt, filled, frames, flops, seconds, distance_km, self.device
+            configuration,
+            self.gt,
+            filled,
+            frames,
+            flops,
+            seconds,
+            distance_km,
+            self.device,
+            origin_xy=origin_xy,
         )
 
 
