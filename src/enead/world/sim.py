@@ -71,7 +71,7 @@ class _VehicleType:
     vehicle_class: int
     size_lwh: tuple[float, float, float]
     max_speed: float
-    min_gap_m: float = 2.5
+    min_gap_m: float = EGO_MIN_GAP_M  # SUMO's default, until a driver type sets its own
 
 
 @dataclass
