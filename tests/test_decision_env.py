@@ -131,16 +131,14 @@ def test_a_lane_change_moves_one_lane_and_edges_are_masked(truth_env):
     assert info["masked_action"] is True
 
 
-@pytest.mark.parametrize("min_gap_factor", [None, 0.0])
-def test_collision_terminates_and_the_episode_reports_it(tmp_path, min_gap_factor):
-    """Full throttle into dense traffic. SUMO registers a collision once the follower's gap
-    falls below its minGap (2.5 m for the ego) by default, at contact with factor 0."""
+def dense_truth_env(cache_dir, min_gap_factor: float | None) -> DrivingEnv:
+    """High-density test routes on ground truth, SUMO counting collisions by the factor."""
     import dataclasses
 
     from enead.config import compose_groups
 
     _, shared = compose_groups("world", "energy", "perception", "device")
-    env = DrivingEnv(
+    return DrivingEnv(
         {
             "routes": {**ROUTES, "bands": ["high"], "duration_s": 30.0},
             "perception": {"mode": "ground_truth"},
@@ -149,8 +147,15 @@ def test_collision_terminates_and_the_episode_reports_it(tmp_path, min_gap_facto
         energy=shared["energy"],
         zoo=shared["perception"],
         device=shared["device"],
-        cache_dir=tmp_path,
+        cache_dir=cache_dir,
     )
+
+
+@pytest.mark.parametrize("min_gap_factor", [None, 0.0])
+def test_collision_terminates_and_the_episode_reports_it(tmp_path, min_gap_factor):
+    """Full throttle into dense traffic. SUMO registers a collision once the follower's gap
+    falls below its minGap (2.5 m for the ego) by default, at contact with factor 0."""
+    env = dense_truth_env(tmp_path, min_gap_factor)
     try:
         env.reset(seed=0)
         for _ in range(600):
@@ -179,24 +184,9 @@ def test_a_near_miss_is_where_sumos_default_rule_registers_a_collision(tmp_path)
     ends at the decision step where, counting contact only (factor 0, the default), the
     env's near-miss flag first rises; the contact comes later, and the episode with contact
     is not counted as a near-miss."""
-    import dataclasses
-
-    from enead.config import compose_groups
-
-    _, shared = compose_groups("world", "energy", "perception", "device")
     first_flag: dict = {}
     for factor in (None, 0.0):
-        env = DrivingEnv(
-            {
-                "routes": {**ROUTES, "bands": ["high"], "duration_s": 30.0},
-                "perception": {"mode": "ground_truth"},
-            },
-            world=dataclasses.replace(shared["world"], collision_min_gap_factor=factor),
-            energy=shared["energy"],
-            zoo=shared["perception"],
-            device=shared["device"],
-            cache_dir=tmp_path,
-        )
+        env = dense_truth_env(tmp_path, factor)
         try:
             env.reset(seed=0)
             for step in range(1, 601):

@@ -8,8 +8,10 @@ ego's traffic window twice per decision. This measures ``libsumo.simulationStep`
 the world's warm-up, in three set-ups of the same scenario: the policy-driven env's
 (``--lateral-resolution`` = one lane: the sublane model, SL2015, which the ego's continuous
 lateral motion and SUMO's side-collision check need), a finer 0.8 m resolution, and no
-sublane model at all (LC2013, as the scenario dataset's clips run). Each set-up in a fresh
-simulation; milliseconds per step and microseconds per vehicle.
+sublane model at all (LC2013, as the scenario dataset's clips run), and the env's with the
+traffic's lane changes turned off (``laneChangeMode 0``: how much of the sublane model's cost
+is its lane-change search). Each set-up in a fresh simulation; milliseconds per step and
+microseconds per vehicle.
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from dataclasses import replace
 from enead.config import compose_groups
 from enead.decision.env import EnvSettings
 from enead.world.scenario import draw_scenarios
-from enead.world.sim import HighwaySimulation
+from enead.world.sim import EGO_ID, HighwaySimulation
 
 
 def main(routes: int = 6, steps: int = 600) -> None:
@@ -41,19 +43,25 @@ def main(routes: int = 6, steps: int = 600) -> None:
     )
     drawn = [r for r in draw_scenarios(world, env.routes, env.route_seed) if r.split == "train"]
     setups = {
-        "sublane, 1 per lane (the env)": ("policy", world.road.lane_width_m),
-        "sublane, 0.8 m": ("policy", 0.8),
-        "no sublane model": ("sumo", None),
+        "sublane, 1 per lane (the env)": ("policy", world.road.lane_width_m, True),
+        "sublane, 0.8 m": ("policy", 0.8, True),
+        "no sublane model": ("sumo", None, True),
+        "the env's, traffic lane changes off": ("policy", world.road.lane_width_m, False),
     }
     header = ("route", "veh/km/lane", "lanes", "vehicles", "set-up", "ms/step", "us/vehicle")
     print("| " + " | ".join(header) + " |")
     print("|---" * len(header) + "|")
     for route in drawn[:routes]:
-        for name, (control, resolution) in setups.items():
+        for name, (control, resolution, lane_changes) in setups.items():
             config = replace(world, lateral_resolution_m=resolution) if resolution else world
             sim = HighwaySimulation(config, route, energy, cfg.paths.cache_dir, ego_control=control)
             sim.start()
-            vehicles = len(libsumo.vehicle.getIDList())
+            ids = libsumo.vehicle.getIDList()
+            if not lane_changes:
+                for vehicle in ids:
+                    if vehicle != EGO_ID:
+                        libsumo.vehicle.setLaneChangeMode(vehicle, 0)
+            vehicles = len(ids)
             started = time.perf_counter()
             for _ in range(steps):
                 libsumo.simulationStep()

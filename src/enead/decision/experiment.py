@@ -344,6 +344,23 @@ def _plot(output_dir: Path, result: dict[str, Any]) -> None:
     plt.close(figure)
 
 
+def _drive_again(
+    acting, env: EnvSettings, settings: Settings, context: RunContext, with_episodes=False
+) -> dict[str, Any]:
+    """The test routes driven once more (another env or policy), aggregated as `test`, with
+    the collided routes (and the episodes, paired with `episodes` by route)."""
+    drives = evaluate(
+        acting, env, context, episodes=settings.eval_episodes, workers=settings.eval_workers
+    )
+    again = {
+        **aggregate(drives, context.shared["device"]),
+        "collided_routes": [e["route"] for e in drives if e["collided"]],
+    }
+    if with_episodes:
+        again["episodes"] = without_scored_boxes(drives)
+    return again
+
+
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     torch.set_num_threads(settings.threads)
     module = build_module(settings, context)
@@ -385,34 +402,13 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         truth_env = replace(
             settings.env, perception=replace(settings.env.perception, mode="ground_truth")
         )
-        truth = evaluate(
-            acting,
-            truth_env,
-            context,
-            episodes=settings.eval_episodes,
-            workers=settings.eval_workers,
-        )
-        ground_truth = {
-            **aggregate(truth, device),
-            "collided_routes": [e["route"] for e in truth if e["collided"]],
-        }
+        ground_truth = _drive_again(acting, truth_env, settings, context)
     shielded = None
     if settings.eval_shielded:
         # the same routes, seeds, network and perception, every action through the shield
         range_m = context.shared["world"].sensor.range_m
         under_shield = Shielded(acting, settings.shield, range_m, settings.env.accel_scale_mps2)
-        drives = evaluate(
-            under_shield,
-            settings.env,
-            context,
-            episodes=settings.eval_episodes,
-            workers=settings.eval_workers,
-        )
-        shielded = {
-            **aggregate(drives, device),
-            "collided_routes": [e["route"] for e in drives if e["collided"]],
-            "episodes": without_scored_boxes(drives),  # paired with `episodes` by route
-        }
+        shielded = _drive_again(under_shield, settings.env, settings, context, with_episodes=True)
     result = {
         "emulated": True,
         "agent": settings.agent.name,

@@ -338,13 +338,22 @@ SHIELD_LABELS = {
 
 def shield_claims_table(claims: dict[str, Any]) -> list[str]:
     """Each agent under the shield against itself without it, with paired intervals."""
-    if not claims:
-        return []
-    rows = _claim_rows(claims, SHIELD_LABELS)
-    return table(["agent", "comparison", "estimate", "95 % interval", "verdict"], rows) + [
+    return _claims_table(
+        claims,
+        SHIELD_LABELS,
+        "agent",
         "The same network on the same test routes and seeds, every action through the "
         "safety shield (enead.decision.agents.shield) or not; beyond the paper, whose table "
         "is the unshielded one.",
+    )
+
+
+def _claims_table(claims, labels, first: str, note: str) -> list[str]:
+    if not claims:
+        return []
+    rows = _claim_rows(claims, labels)
+    return table([first, "comparison", "estimate", "95 % interval", "verdict"], rows) + [
+        note,
         "",
     ]
 
@@ -368,15 +377,14 @@ def _claim_rows(claims: dict[str, Any], labels: dict[str, tuple[str, str]]) -> l
 
 def agent_claims_table(claims: dict[str, Any]) -> list[str]:
     """EneAD's policy against each other agent, metric by metric, with paired intervals."""
-    if not claims:
-        return []
-    rows = _claim_rows(claims, AGENT_LABELS)
-    return table(["other agent", "comparison", "estimate", "95 % interval", "verdict"], rows) + [
+    return _claims_table(
+        claims,
+        AGENT_LABELS,
+        "other agent",
         "Paired by test route (band, route, seed): the intervals cover the routes drawn, not "
         "the training seed (one per agent in this run; the three-seed table below covers "
         "both).",
-        "",
-    ]
+    )
 
 
 def interval_text(interval: dict[str, Any] | None) -> str:

@@ -42,6 +42,17 @@ class RuleSettings:
     safe_decel_mps2: float = spec(4.0, help="MOBIL b_safe", unit="m/s^2", exclusive_min=0.0)
 
 
+def desired_gap_m(v, leader_speed, s):
+    """IDM's desired gap s* = s0 + max(0, v T + v dv / (2 sqrt(a b))) (numpy); ``s`` has
+    min_gap_m, time_headway_s, max_accel_mps2 and comfort_decel_mps2 (the rule driver's
+    or the shield's settings)."""
+    return s.min_gap_m + np.maximum(
+        0.0,
+        v * s.time_headway_s
+        + v * (v - leader_speed) / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2)),
+    )
+
+
 def perceived_traffic(observation, range_m: float):
     """(v, v0, gap, speed) read from observations (numpy, any leading batch shape): the
     ego's speed and speed limit, and per slot (last axis, SLOTS order) the bumper gap in
@@ -80,11 +91,7 @@ class RuleDriver(nn.Module):
             np.asarray(x, dtype=np.float64) for x in (v, v0, gap, leader_speed)
         )
         free = 1.0 - (v / np.maximum(v0, 0.1)) ** 4
-        wanted = s.min_gap_m + np.maximum(
-            0.0,
-            v * s.time_headway_s
-            + v * (v - leader_speed) / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2)),
-        )
+        wanted = desired_gap_m(v, leader_speed, s)
         with np.errstate(invalid="ignore"):
             interaction = np.where(np.isinf(gap), 0.0, (wanted / np.maximum(gap, 0.1)) ** 2)
         return s.max_accel_mps2 * (free - interaction)

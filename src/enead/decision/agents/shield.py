@@ -16,7 +16,6 @@ policy could). Two checks, after Treiber's IDM and Kesting's MOBIL (as the rule 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +23,7 @@ import torch
 from torch import nn
 
 from enead.config.schemas import spec
-from enead.decision.agents.rule import perceived_traffic
+from enead.decision.agents.rule import desired_gap_m, perceived_traffic
 from enead.decision.observation import SLOTS
 
 _SLOT = {name: i for i, name in enumerate(SLOTS)}
@@ -67,12 +66,7 @@ class Shielded(nn.Module):
 
     def accel_cap(self, v, gap, leader_speed):
         """IDM's interaction bound (m/s^2; +accel_scale on a free road), numpy."""
-        s = self.settings
-        wanted = s.min_gap_m + np.maximum(
-            0.0,
-            v * s.time_headway_s
-            + v * (v - leader_speed) / (2.0 * math.sqrt(s.max_accel_mps2 * s.comfort_decel_mps2)),
-        )
+        wanted = desired_gap_m(v, leader_speed, self.settings)
         with np.errstate(invalid="ignore", divide="ignore"):
             interaction = np.where(np.isinf(gap), 0.0, (wanted / np.maximum(gap, 1e-3)) ** 2)
         return self.accel_scale * (1.0 - interaction)
