@@ -35,8 +35,9 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
     assert not undocumented(metrics, name), f"written but not in docs/metrics.md ({name})"
 
 
-# recipes of many jobs (decision_agents: 5 agents x 3 seeds) take minutes even at CI size
-SLOW_RECIPES = {"decision_agents"}
+# recipes of many jobs (decision_agents: 5 agents x 3 seeds; decision_ablation: 2 x 2, about
+# 3 min) take minutes even at CI size; the ablation's pairing is tested in test_report_ablation
+SLOW_RECIPES = {"decision_agents", "decision_ablation"}
 
 
 @pytest.mark.parametrize(
@@ -55,6 +56,11 @@ def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
     jobs = sorted(p for p in tmp_path.iterdir() if p.is_dir())
     assert len(jobs) >= 2
     assert all((job / "metrics.json").is_file() for job in jobs)
+    if name == "decision_ablation":  # its callback pairs the variants when the sweep ends
+        result = json.loads((tmp_path / "ablation.json").read_text())
+        assert set(result["episodes"]) == {"decision.agent.gamma=0.9", "decision.agent.gamma=0.99"}
+        routes = {len(json.loads((j / "metrics.json").read_text())["episodes"]) for j in jobs}
+        assert result["episodes"]["decision.agent.gamma=0.9"]["routes"] == 2 * routes.pop()
 
 
 def test_unknown_sweep_lists_the_recipes():

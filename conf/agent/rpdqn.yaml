@@ -4,3 +4,4 @@
 name: rpdqn
 target_penalty: 0.0
 actor_regulariser: 0.4
+gamma: 0.9   # the discount (the paper's: at a 0.1 s decision period, about 1 s ahead)

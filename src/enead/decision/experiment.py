@@ -345,20 +345,18 @@ def _plot(output_dir: Path, result: dict[str, Any]) -> None:
 
 
 def _drive_again(
-    acting, env: EnvSettings, settings: Settings, context: RunContext, with_episodes=False
+    acting, env: EnvSettings, settings: Settings, context: RunContext
 ) -> dict[str, Any]:
     """The test routes driven once more (another env or policy), aggregated as `test`, with
-    the collided routes (and the episodes, paired with `episodes` by route)."""
+    the collided routes and the episodes (paired with `episodes` by route)."""
     drives = evaluate(
         acting, env, context, episodes=settings.eval_episodes, workers=settings.eval_workers
     )
-    again = {
+    return {
         **aggregate(drives, context.shared["device"]),
         "collided_routes": [e["route"] for e in drives if e["collided"]],
+        "episodes": without_scored_boxes(drives),
     }
-    if with_episodes:
-        again["episodes"] = without_scored_boxes(drives)
-    return again
 
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
@@ -408,7 +406,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         # the same routes, seeds, network and perception, every action through the shield
         range_m = context.shared["world"].sensor.range_m
         under_shield = Shielded(acting, settings.shield, range_m, settings.env.accel_scale_mps2)
-        shielded = _drive_again(under_shield, settings.env, settings, context, with_episodes=True)
+        shielded = _drive_again(under_shield, settings.env, settings, context)
     result = {
         "emulated": True,
         "agent": settings.agent.name,

@@ -1,0 +1,240 @@
+"""Ablations: variants of one decision experiment against a baseline, paired by seed and route.
+
+A decision multirun whose jobs differ in their overrides (``seed=0,1,2
+decision.agent.gamma=0.9,0.99``, for example) is an ablation: a job's *variant* is the
+overrides that vary across the sweep, without ``seed``. Each variant's test episodes are
+paired with the baseline variant's by training seed, band, route and episode seed (the same
+routes, the same perception draws, the same training seed), so a resample draws whole
+(seed, route) pairs and the interval covers the routes and the seeds the sweep trained.
+
+Per variant: its collided routes with their exact (Clopper-Pearson) interval, and against the
+baseline the differences in collided share, TTC-R, AC and DEC and the change of VEL, each with
+its paired 95 % bootstrap interval (enead.report.intervals) and what the interval says:
+"lower" or "higher" when it excludes 0, else "not distinguishable". The same for the drives
+on ground truth and under the safety shield where the jobs kept those episodes.
+
+    python -m enead.report.ablation SWEEP_DIR --baseline OVERRIDES  # -> SWEEP_DIR/ablation.md
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import yaml
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from enead.report import intervals
+from enead.report.claims import usable
+from enead.report.markdown import table
+from enead.utils.run import atomic_target
+
+# (metrics.json key of the episodes, what they are)
+DRIVES = (
+    ("episodes", "perturbed perception"),
+    ("test_ground_truth.episodes", "ground truth"),
+    ("test_shielded.episodes", "under the safety shield"),
+)
+# metric, comparison, label: the comparisons of each variant with the baseline
+COMPARED = (
+    ("collision_share", "difference", "collided routes (share)"),
+    ("ttc_r", "difference", "TTC-R (%)"),
+    ("vel", "pct_change", "VEL (change, %)"),
+    ("ac", "difference", "AC (m/s^3)"),
+    ("dec", "difference", "DEC (m/s^2)"),
+)
+LOWER, HIGHER = "lower", "higher"
+
+
+def _job_folders(sweep_dir: Path) -> list[Path]:
+    return sorted(
+        (p for p in sweep_dir.iterdir() if p.is_dir() and (p / ".hydra/overrides.yaml").is_file()),
+        key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else 0, p.name),
+    )
+
+
+def load_variants(sweep_dir: Path) -> tuple[dict[str, list[dict[str, Any]]], list[str]]:
+    """{variant: [metrics.json of its jobs]} and the folders of jobs that left no metrics."""
+    folders = _job_folders(sweep_dir)
+    if not folders:
+        raise FileNotFoundError(f"{sweep_dir}: no job folders with .hydra/overrides.yaml")
+    overrides = {
+        f: yaml.safe_load((f / ".hydra/overrides.yaml").read_text()) or [] for f in folders
+    }
+    shared = set.intersection(*(set(o) for o in overrides.values()))
+    variants: dict[str, list[dict[str, Any]]] = {}
+    missing = []
+    for folder in folders:
+        path = folder / "metrics.json"
+        if not path.is_file():
+            missing.append(folder.name)
+            continue
+        varying = [o for o in overrides[folder] if o not in shared and not o.startswith("seed=")]
+        variants.setdefault(" ".join(varying) or "(none)", []).append(json.loads(path.read_text()))
+    return variants, missing
+
+
+def _episodes(metrics: dict[str, Any], key: str) -> list[dict[str, Any]]:
+    node: Any = metrics
+    for part in key.split("."):
+        node = node.get(part) if isinstance(node, dict) else None
+    # the training seed joins the pairing key: the same route of another seed is another pair
+    return [{**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in usable(node)]
+
+
+def _reading(ci95: list[float | None]) -> str | None:
+    said = intervals.verdict(ci95, 0.0, "<=")
+    return {intervals.MET: LOWER, intervals.NOT_MET: HIGHER}.get(said, said)
+
+
+def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[str, Any]:
+    """{drive: {variant: {runs, routes, collisions, share_ci95, against_baseline}}}."""
+    if baseline not in variants:
+        raise ValueError(
+            f"baseline {baseline!r} is not a variant of the sweep; allowed: {list(variants)}"
+        )
+    out: dict[str, Any] = {}
+    for key, _ in DRIVES:
+        pooled = {
+            name: [e for m in jobs for e in _episodes(m, key)] for name, jobs in variants.items()
+        }
+        reference = pooled[baseline]
+        if not reference:
+            continue
+        drive = {}
+        for name, episodes in pooled.items():
+            if not episodes:
+                continue
+            count = sum(int(e["collided"]) for e in episodes)
+            entry = {
+                "runs": len(variants[name]),
+                "routes": len(episodes),
+                "collisions": count,
+                "share_ci95": intervals.share_interval(count, len(episodes)),
+                **{m: intervals.pooled(episodes, m) for m, _, _ in COMPARED},
+            }
+            if name != baseline:
+                entry["against_baseline"] = {}
+                for metric, comparison, _ in COMPARED:
+                    result = intervals.compare(episodes, reference, metric, comparison)
+                    entry["against_baseline"][metric] = {
+                        **result,
+                        "reading": _reading(result["ci95"]),
+                    }
+            drive[name] = entry
+        out[key] = drive
+    return out
+
+
+def _number(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _interval(ci95: list[float | None]) -> str:
+    return f"[{_number(ci95[0], 3)}, {_number(ci95[1], 3)}]"
+
+
+def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
+    """The markdown tables: per drive, each variant's figures, then its comparisons."""
+    lines = []
+    for key, what in DRIVES:
+        drive = result.get(key)
+        if not drive:
+            continue
+        lines += [f"## Test routes, {what}", ""]
+        rows = []
+        for name, entry in drive.items():
+            rows.append(
+                [
+                    f"`{name}`" + (" (baseline)" if name == baseline else ""),
+                    str(entry["runs"]),
+                    f"{entry['collisions']} / {entry['routes']} {_interval(entry['share_ci95'])}",
+                    *(_number(entry[m]) for m in ("ttc_r", "vel", "ac", "dec")),
+                ]
+            )
+        header = ["variant", "runs", "collided routes [95 % CI of the share]", "TTC-R (%)"]
+        lines += table(header + ["VEL (m/s)", "AC (m/s^3)", "DEC (m/s^2)"], rows)
+        rows = []
+        for name, entry in drive.items():
+            for metric, _, label in COMPARED:
+                c = entry.get("against_baseline", {}).get(metric)
+                if c is None:
+                    continue
+                rows.append(
+                    [
+                        f"`{name}`",
+                        label,
+                        _number(c["estimate"], 3),
+                        _interval(c["ci95"]),
+                        str(c["pairs"]),
+                        c["reading"] or "-",
+                    ]
+                )
+        if rows:
+            lines += table(
+                [
+                    "variant",
+                    "against the baseline",
+                    "estimate",
+                    "95 % interval",
+                    "pairs",
+                    "reading",
+                ],
+                rows,
+            )
+    lines.append(
+        "Paired by training seed, band, route and episode seed; the intervals are paired "
+        "bootstrap (BCa) over those pairs, a collided share's own interval is exact "
+        "(Clopper-Pearson). 'lower' / 'higher': the interval excludes 0."
+    )
+    return lines
+
+
+def write(sweep_dir: Path, baseline: str) -> Path:
+    """SWEEP_DIR/ablation.md and ablation.json; returns the markdown's path."""
+    variants, missing = load_variants(sweep_dir)
+    result = ablation(variants, baseline)
+    lines = [f"# Ablation against `{baseline}`", "", f"Sweep: `{sweep_dir}`.", ""]
+    if missing:
+        lines += [f"Jobs without metrics.json (left out): {', '.join(missing)}.", ""]
+    lines += ablation_lines(result, baseline)
+    markdown = sweep_dir / "ablation.md"
+    with atomic_target(sweep_dir / "ablation.json") as tmp:
+        tmp.write_text(
+            json.dumps({"baseline": baseline, "missing": missing, **result}, indent=1, default=str)
+        )
+    with atomic_target(markdown) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    return markdown
+
+
+class AblationTable(Callback):
+    """A Hydra callback (conf/hydra/callbacks/ablation.yaml): the ablation of the multirun
+    against ``baseline`` when it ends."""
+
+    def __init__(self, baseline: str) -> None:
+        self.baseline = baseline
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        if sweep_dir.is_dir():
+            write(sweep_dir, self.baseline)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("sweep_dir", type=Path, help="a decision multirun's folder")
+    parser.add_argument("--baseline", required=True, help="the baseline variant's overrides")
+    args = parser.parse_args(argv)
+    try:
+        print(write(args.sweep_dir, args.baseline).read_text())
+    except (FileNotFoundError, ValueError) as error:
+        parser.exit(2, f"error: {error}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
