@@ -132,3 +132,19 @@ def test_hydra_rejects_overriding_a_missing_key_naming_it(tmp_path):
     )
     assert done.returncode == 1
     assert "energy.mas" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_node_validated_again_is_its_own_copy_and_a_changed_one_is_validated_anew(compose_cfg):
+    """Validated nodes are kept by content per process (a launcher's worker validates the same
+    shared groups in every job): the same content gives an equal, separate object; other
+    content is checked again, so a bad value is still named."""
+    cfg = compose_cfg("+experiment=energy_budget")
+    schema = shared_schema("energy")
+    first = validate_node(cfg.energy, schema, "energy")
+    second = validate_node(cfg.energy, schema, "energy")
+    assert second == first and second is not first
+    second.mass_kg = 1.0  # a caller's change does not reach the next caller
+    assert validate_node(cfg.energy, schema, "energy") == first
+    cfg.energy.mass_kg = -5.0
+    with pytest.raises(ConfigError, match=r"energy.mass_kg = -5.0 kg is out of range"):
+        validate_node(cfg.energy, schema, "energy")

@@ -8,7 +8,9 @@ is allowed.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
+import json
 import math
 import types
 import typing
@@ -137,8 +139,39 @@ def _check_limits(obj: Any, path: str) -> None:
                 )
 
 
+# Validated nodes by content, per process: a launcher's worker validates the same shared
+# groups (world, perception zoo, device) in every job, and OmegaConf's merge is the slow part
+# (docs/performance.md, "Knob tuning"). Each caller gets its own copy.
+_VALIDATED: dict[tuple[type, str, str], Any] = {}
+_VALIDATED_MAX = 64
+
+
+def _content_key(node: Any) -> str | None:
+    """The node's content as canonical JSON, or None when it cannot be written so."""
+    try:
+        plain = OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node
+        return json.dumps(plain, sort_keys=True, allow_nan=True)
+    except (OmegaConfBaseException, TypeError, ValueError):  # validation reports it
+        return None
+
+
 def validate_node(node: Any, schema: type[T], path: str) -> T:
-    """Check ``node`` against ``schema`` and return the typed dataclass instance."""
+    """Check ``node`` against ``schema`` and return the typed dataclass instance (a node
+    with the same content, schema and path validated before in this process: a copy of
+    that result)."""
+    content = _content_key(node)
+    key = (schema, path, content) if content is not None else None
+    if key is not None and key in _VALIDATED:
+        return copy.deepcopy(_VALIDATED[key])
+    obj = _validate(node, schema, path)
+    if key is not None:
+        if len(_VALIDATED) >= _VALIDATED_MAX:
+            _VALIDATED.pop(next(iter(_VALIDATED)))
+        _VALIDATED[key] = copy.deepcopy(obj)
+    return obj
+
+
+def _validate(node: Any, schema: type[T], path: str) -> T:
     _check_keys(node, schema, path)
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema), node)
