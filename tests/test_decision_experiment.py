@@ -106,6 +106,7 @@ def test_the_ground_truth_drive_is_the_run_on_ground_truth(tmp_path):
     assert driven.pop("collided_routes") == [
         e["route"] for e in second["episodes"] if e["collided"]
     ]
+    assert driven.pop("episodes") == second["episodes"]  # route by route, as the ablation pairs
     assert driven == second["test"]
     assert first["test"]["overall"]["ene_p"] > 0 == second["test"]["overall"]["ene_p"]
 
