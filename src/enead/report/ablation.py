@@ -29,7 +29,8 @@ from omegaconf import DictConfig
 
 from enead.report import intervals
 from enead.report.claims import usable
-from enead.report.markdown import table
+from enead.report.markdown import cell, table
+from enead.report.table import value_at
 from enead.utils.run import atomic_target
 
 # (metrics.json key of the episodes, what they are)
@@ -78,11 +79,10 @@ def load_variants(sweep_dir: Path) -> tuple[dict[str, list[dict[str, Any]]], lis
 
 
 def _episodes(metrics: dict[str, Any], key: str) -> list[dict[str, Any]]:
-    node: Any = metrics
-    for part in key.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
     # the training seed joins the pairing key: the same route of another seed is another pair
-    return [{**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in usable(node)]
+    return [
+        {**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in usable(value_at(metrics, key))
+    ]
 
 
 def _reading(ci95: list[float | None]) -> str | None:
@@ -129,12 +129,8 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
     return out
 
 
-def _number(value: float | None, digits: int = 2) -> str:
-    return "-" if value is None else f"{value:.{digits}f}"
-
-
 def _interval(ci95: list[float | None]) -> str:
-    return f"[{_number(ci95[0], 3)}, {_number(ci95[1], 3)}]"
+    return f"[{cell(ci95[0], '.3f')}, {cell(ci95[1], '.3f')}]"
 
 
 def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
@@ -152,7 +148,7 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                     f"`{name}`" + (" (baseline)" if name == baseline else ""),
                     str(entry["runs"]),
                     f"{entry['collisions']} / {entry['routes']} {_interval(entry['share_ci95'])}",
-                    *(_number(entry[m]) for m in ("ttc_r", "vel", "ac", "dec")),
+                    *(cell(entry[m], ".2f") for m in ("ttc_r", "vel", "ac", "dec")),
                 ]
             )
         header = ["variant", "runs", "collided routes [95 % CI of the share]", "TTC-R (%)"]
@@ -167,7 +163,7 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                     [
                         f"`{name}`",
                         label,
-                        _number(c["estimate"], 3),
+                        cell(c["estimate"], ".3f"),
                         _interval(c["ci95"]),
                         str(c["pairs"]),
                         c["reading"] or "-",

@@ -23,7 +23,8 @@ from enead.utils.run import atomic_target
 log = logging.getLogger(__name__)
 
 
-def _value(metrics: dict[str, Any], key: str) -> Any:
+def value_at(metrics: dict[str, Any], key: str) -> Any:
+    """The value at the dotted ``key`` of a metrics dict, None where it is missing."""
     node: Any = metrics
     for part in key.split("."):
         if not isinstance(node, dict) or part not in node:
@@ -65,8 +66,8 @@ def tabulate(
             rows.append([f"job {job.name}: failed (no metrics.json)"] + [""] * (len(header) - 1))
             continue
         metrics = json.loads(path.read_text())
-        row = [_format(_value(metrics, c["key"]), c) for c in columns]
-        published = (reference or {}).get(str(_value(metrics, key)) if key else "", {})
+        row = [_format(value_at(metrics, c["key"]), c) for c in columns]
+        published = (reference or {}).get(str(value_at(metrics, key)) if key else "", {})
         row += [_format(published.get(c["key"]), c) for c in reference_columns or []]
         rows.append(row)
     return header, rows
@@ -160,14 +161,14 @@ def grouped(
             failed.append(job.name)
             continue
         metrics = json.loads(path.read_text())
-        groups.setdefault(str(_value(metrics, group)), []).append(metrics)
+        groups.setdefault(str(value_at(metrics, group)), []).append(metrics)
     header = [group, "runs"] + [c["header"] for c in columns]
     header += [c["header"] for c in reference_columns or []]
     rows = []
     for name, members in groups.items():
         row = [name, str(len(members))]
         for column in columns:
-            values = [_value(m, column["key"]) for m in members]
+            values = [value_at(m, column["key"]) for m in members]
             numbers = [v for v in values if isinstance(v, int | float) and not isinstance(v, bool)]
             if not numbers:
                 row.append("-")
