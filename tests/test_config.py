@@ -8,7 +8,13 @@ from omegaconf import OmegaConf, open_dict
 
 from enead.config import SHARED_SCHEMAS, ConfigError, config_dir, validate_node
 from enead.config.schemas import shared_schema
-from enead.train import apply_ci_sizes, available_experiments, load_experiment, validate
+from enead.train import (
+    apply_ci_sizes,
+    available_experiments,
+    ci_sizes_key,
+    load_experiment,
+    validate,
+)
 
 from .conftest import run_cli
 
@@ -44,7 +50,7 @@ def test_every_experiment_composes_and_validates(compose_cfg, name):
     for extra in ([], ["+smoke=ci"]):
         cfg = compose_cfg(f"+experiment={name}", *extra)
         experiment = load_experiment(cfg.task)
-        apply_ci_sizes(cfg, experiment.CONFIG_KEY)
+        apply_ci_sizes(cfg, experiment.CONFIG_KEY, (), ci_sizes_key(experiment))
         validate(cfg, experiment)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import os
 import signal
 
-import gymnasium as gym
 import numpy as np
 import pytest
 import pytorch_lightning as pl
@@ -15,36 +14,10 @@ from tensordict import TensorDict
 
 from enead.decision.agents.rule import RuleDriver, RuleSettings
 from enead.decision.module import DecisionModule, NonFiniteError
+from enead.decision.tasks import ParamTarget
 from enead.decision.wrappers import check_spaces, prepare, process_collector, to_torchrl
 
 ONE_PARAMETER = {"exploration": {"noise_start": [0.3], "noise_end": [0.05]}}
-
-
-class ParamTarget(gym.Env):
-    """A different kind of task: pick the right one of two choices and hit its target.
-
-    s ~ U(-1, 1)^2; the right choice is 1 when s_1 > 0, else 0; its parameter should be
-    s_0 (choice 0) or -s_0 (choice 1). Reward 1 - (p - target)^2 for the right choice,
-    -0.5 for the wrong one; every episode is one step. Optimal return: 1.
-    """
-
-    def __init__(self) -> None:
-        self.observation_space = spaces.Box(-1.0, 1.0, (2,), np.float32)
-        self.action_space = spaces.Dict(
-            {"lane": spaces.Discrete(2), "params": spaces.Box(-1.0, 1.0, (2, 1), np.float32)}
-        )
-
-    def reset(self, *, seed=None, options=None):
-        super().reset(seed=seed)
-        self.state = self.np_random.uniform(-1, 1, 2).astype(np.float32)
-        return self.state, {}
-
-    def step(self, action):
-        choice, params = int(action["lane"]), np.asarray(action["params"])
-        right = int(self.state[1] > 0)
-        target = self.state[0] if right == 0 else -self.state[0]
-        reward = 1.0 - float(params[choice, 0] - target) ** 2 if choice == right else -0.5
-        return self.state, reward, True, False, {}
 
 
 def toy_module(agent: dict, **overrides) -> DecisionModule:

@@ -36,8 +36,9 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
 
 
 # recipes of many jobs (decision_agents: 5 agents x 3 seeds; decision_ablation: 2 x 2, about
-# 3 min) take minutes even at CI size; the ablation's pairing is tested in test_report_ablation
-SLOW_RECIPES = {"decision_agents", "decision_ablation"}
+# 3 min; gym_agents: 2 x 5) take minutes even at CI size; the ablation's pairing is tested in
+# test_report_ablation
+SLOW_RECIPES = {"decision_agents", "decision_ablation", "gym_agents"}
 
 
 @pytest.mark.parametrize(
@@ -61,6 +62,10 @@ def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
         assert set(result["episodes"]) == {"decision.agent.gamma=0.9", "decision.agent.gamma=0.99"}
         routes = {len(json.loads((j / "metrics.json").read_text())["episodes"]) for j in jobs}
         assert result["episodes"]["decision.agent.gamma=0.9"]["routes"] == 2 * routes.pop()
+    if name == "gym_agents":  # the agents' returns against P-DQN's, paired by episode
+        result = json.loads((tmp_path / "ablation.json").read_text())
+        assert result["kind"] == "gym" and set(result["episodes"]) == {"agent=pdqn", "agent=enead"}
+        assert result["episodes"]["agent=enead"]["against_baseline"]["return"]["pairs"] == 5 * 50
 
 
 def test_unknown_sweep_lists_the_recipes():

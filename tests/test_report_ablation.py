@@ -104,3 +104,38 @@ def test_the_markdown_and_json_are_written_and_a_wrong_baseline_is_refused(sweep
         ablation.main([str(sweep), "--baseline", "agent=pdqn"])
     assert raised.value.code == 2
     assert "allowed" in capsys.readouterr().err
+
+
+def test_a_decision_gym_sweep_compares_the_mean_return_paired_by_episode(tmp_path):
+    """Two agents x two seeds on the same evaluation episodes: one agent's return is the
+    other's + 0.05 on every episode, so the paired difference is 0.05 with a tight interval
+    (unpaired, the episodes' own spread of about 0.3 would swamp it)."""
+    rng = np.random.default_rng(1)
+    shared = ["+experiment=decision_gym"]
+    number = 0
+    for seed in (0, 1):
+        base = rng.uniform(0.0, 1.0, 60)
+        for agent, shift in (("pdqn", 0.0), ("enead", 0.05)):
+            episodes = [
+                {"episode": i, "seed": 1_000_000 + i, "return": float(b + shift), "steps": 1}
+                for i, b in enumerate(base)
+            ]
+            folder = tmp_path / str(number)
+            (folder / ".hydra").mkdir(parents=True)
+            (folder / ".hydra/overrides.yaml").write_text(
+                yaml.safe_dump(shared + [f"agent={agent}", f"seed={seed}"])
+            )
+            metrics = {"seed": seed, "env_id": "enead/ParamTarget-v0", "episodes": episodes}
+            (folder / "metrics.json").write_text(json.dumps(metrics))
+            number += 1
+    markdown = ablation.write(tmp_path, "agent=pdqn").read_text()
+    result = json.loads((tmp_path / "ablation.json").read_text())
+    assert result["kind"] == "gym"
+    enead = result["episodes"]["agent=enead"]
+    assert enead["routes"] == 120 and "collisions" not in enead
+    difference = enead["against_baseline"]["return"]
+    assert difference["pairs"] == 120
+    assert difference["estimate"] == pytest.approx(0.05, abs=1e-12)
+    assert difference["reading"] == "higher"
+    assert difference["ci95"][1] - difference["ci95"][0] < 1e-9  # every pair differs by 0.05
+    assert "mean return" in markdown and "collided" not in markdown

@@ -52,6 +52,13 @@ ci_sizes:
       learn_start: 200
       updates_per_frame: 0.5
     eval_workers: 1
+  decision_gym:         # 600 steps of ParamTarget, 50 greedy episodes
+    training:
+      total_frames: 600
+      warmup_frames: 100
+      learn_start: 100
+    eval_every_frames: 300
+    eval_episodes: 50
   end_to_end:           # the decision's CI routes, 2 test routes, one drive each
     env:
       routes: {count: 10, duration_s: 8.0}

@@ -134,14 +134,15 @@ def settings_lines(schema: type, node: Any, prefix: str) -> Iterator[str]:
             yield _field_line(key, f, hints[f.name], _value_text(node, key, f))
 
 
-def _as_run(root: DictConfig, config_key: str) -> DictConfig:
+def _as_run(root: DictConfig, experiment) -> DictConfig:
     """``root`` with the CI sizes merged as a run merges them (+smoke=ci), else ``root``."""
     if not root.get("smoke"):
         return root
-    from enead.train import apply_ci_sizes
+    from enead.train import apply_ci_sizes, ci_sizes_key
 
     run = copy.deepcopy(root)
-    apply_ci_sizes(run, config_key, list(OmegaConf.select(root, "hydra.overrides.task") or ()))
+    overrides = list(OmegaConf.select(root, "hydra.overrides.task") or ())
+    apply_ci_sizes(run, experiment.CONFIG_KEY, overrides, ci_sizes_key(experiment))
     return run
 
 
@@ -164,7 +165,7 @@ def help_page(root: DictConfig) -> str:
         lines += ["", "Config groups (group=option):"]
         lines += [f"  {g}: {', '.join(o)}" for g, o in config_groups().items()]
         lines += ["", f"Settings ({key}.KEY=VALUE; current value  [type, unit, allowed]):"]
-        lines += list(settings_lines(module.Settings, _as_run(root, key), key))
+        lines += list(settings_lines(module.Settings, _as_run(root, module), key))
     lines += ["", FOOTER]
     # Hydra fills the page in with string.Template: a literal $ must be doubled
     return "\n".join(lines).replace("$", "$$")

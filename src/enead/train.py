@@ -63,6 +63,11 @@ def load_experiment(task: Any) -> ModuleType:
     return module
 
 
+def ci_sizes_key(experiment: ModuleType) -> str:
+    """The experiment's entry of ``ci_sizes`` (conf/smoke/ci.yaml)."""
+    return getattr(experiment, "CI_SIZES_KEY", experiment.CONFIG_KEY)
+
+
 def explicit_keys(overrides: Sequence[str], config_key: str) -> list[str]:
     """The keys under ``config_key`` the command line sets (``decision.x=1``, ``+decision.x=1``)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
@@ -75,8 +80,13 @@ def explicit_keys(overrides: Sequence[str], config_key: str) -> list[str]:
     ]
 
 
-def apply_ci_sizes(cfg: DictConfig, config_key: str, overrides: Sequence[str] = ()) -> None:
-    """With ``+smoke=ci``, merge ``ci_sizes.<config_key>`` over the experiment's settings.
+def apply_ci_sizes(
+    cfg: DictConfig, config_key: str, overrides: Sequence[str] = (), sizes_key: str | None = None
+) -> None:
+    """With ``+smoke=ci``, merge ``ci_sizes.<sizes_key>`` (by default the config key) over the
+    experiment's settings. An experiment that shares another's config key (decision_gym
+    reads ``decision``, as the decision experiment does) names its own entry in
+    ``CI_SIZES_KEY``.
 
     The CI sizes are defaults: a key the command line sets (``overrides``) keeps the user's value,
     which is then validated like any other.
@@ -86,13 +96,14 @@ def apply_ci_sizes(cfg: DictConfig, config_key: str, overrides: Sequence[str] = 
         cfg.pop("ci_sizes", None)
         if not cfg.smoke:
             return
-        if sizes is None or config_key not in sizes:
+        sizes_key = sizes_key or config_key
+        if sizes is None or sizes_key not in sizes:
             raise ConfigError(
-                f"+smoke=ci has no CI sizes for experiment {config_key!r}: add them under "
-                f"ci_sizes.{config_key} in conf/smoke/ci.yaml"
+                f"+smoke=ci has no CI sizes for experiment {sizes_key!r}: add them under "
+                f"ci_sizes.{sizes_key} in conf/smoke/ci.yaml"
             )
         users = {key: OmegaConf.select(cfg, key) for key in explicit_keys(overrides, config_key)}
-        cfg[config_key] = OmegaConf.merge(cfg.get(config_key) or {}, sizes[config_key])
+        cfg[config_key] = OmegaConf.merge(cfg.get(config_key) or {}, sizes[sizes_key])
         for key, value in users.items():
             OmegaConf.update(cfg, key, value, merge=False, force_add=True)
 
@@ -135,7 +146,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> dict[str, float]:
     win over the CI sizes.
     """
     experiment = load_experiment(cfg.get("task"))
-    apply_ci_sizes(cfg, experiment.CONFIG_KEY, overrides)
+    apply_ci_sizes(cfg, experiment.CONFIG_KEY, overrides, ci_sizes_key(experiment))
     shared, settings = validate(cfg, experiment)
     output_dir = Path(cfg.paths.output_dir)
     output_dir.mkdir(parents=True, exist_ok=True)

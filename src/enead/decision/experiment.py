@@ -109,13 +109,13 @@ class EnvFactory:
         return wrapped
 
 
-def _frame_progress():
+def _frame_progress(label: str):
     """Frames of the budget with an ETA, on the terminal and in train.log (Lightning's own
     bar cannot know a collector's length: it read "Epoch 0/-2 12/-- -:--:--")."""
     from enead.utils.progress import lightning_progress
 
     return lightning_progress(
-        "decision training",
+        label,
         "frames",
         total=lambda trainer, module: module.total_frames,
         done=lambda trainer, module: module.frames,
@@ -128,7 +128,7 @@ def _frame_progress():
     )
 
 
-def _trainer(context: RunContext, settings: Settings):
+def _trainer(context: RunContext, training: TrainingSettings, label: str, callbacks: list):
     import warnings
 
     import pytorch_lightning as pl
@@ -154,14 +154,15 @@ def _trainer(context: RunContext, settings: Settings):
         callbacks=[
             pl.callbacks.ModelCheckpoint(
                 dirpath=checkpoints,
-                every_n_train_steps=settings.training.checkpoint_every,
+                every_n_train_steps=training.checkpoint_every,
                 save_last=True,
                 save_top_k=1,
                 # a resumed run keeps writing last.ckpt (Lightning would start last-v1.ckpt
                 # beside the one it resumed from, and a second resume would go back to that)
                 enable_version_counter=False,
             ),
-            _frame_progress(),
+            _frame_progress(label),
+            *callbacks,
         ],
         accelerator="cpu",
         devices=1,
@@ -359,30 +360,43 @@ def _drive_again(
     }
 
 
+def train_module(
+    module,
+    context: RunContext,
+    training: TrainingSettings,
+    *,
+    label: str = "decision training",
+    callbacks: tuple = (),
+) -> dict[str, Any]:
+    """Train ``module`` to its frame budget with Lightning, resuming from the run
+    directory's last checkpoint; the training summary for metrics.json."""
+    if not (module.settings.learns and training.total_frames > 0):
+        return {"frames": 0, "updates": 0, "seconds": 0.0}
+    trainer, last = _trainer(context, training, label, list(callbacks))
+    if last.is_file():
+        module.resume_from(last)
+    if module.frames < training.total_frames:
+        started = time.perf_counter()
+        trainer.fit(module)
+        module.training_seconds += time.perf_counter() - started
+        # the finished state as well: rerunning a finished run then evaluates its network
+        # instead of retraining it from the last periodic checkpoint
+        trainer.save_checkpoint(last)
+    else:
+        log.info("training finished at frame %d already: evaluating its network", module.frames)
+    return {
+        "frames": module.frames,
+        "updates": module.updates,
+        "seconds": module.training_seconds,
+        "buffer": len(module.buffer),
+        "collector_restarts": module.collector_restarts,
+    }
+
+
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     torch.set_num_threads(settings.threads)
     module = build_module(settings, context)
-    trained: dict[str, Any] = {"frames": 0, "updates": 0, "seconds": 0.0}
-    if settings.agent.learns and settings.training.total_frames > 0:
-        trainer, last = _trainer(context, settings)
-        if last.is_file():
-            module.resume_from(last)
-        if module.frames < settings.training.total_frames:
-            started = time.perf_counter()
-            trainer.fit(module)
-            module.training_seconds += time.perf_counter() - started
-            # the finished state as well: rerunning a finished run then evaluates its network
-            # instead of retraining it from the last periodic checkpoint
-            trainer.save_checkpoint(last)
-        else:
-            log.info("training finished at frame %d already: evaluating its network", module.frames)
-        trained = {
-            "frames": module.frames,
-            "updates": module.updates,
-            "seconds": module.training_seconds,
-            "buffer": len(module.buffer),
-            "collector_restarts": module.collector_restarts,
-        }
+    trained = train_module(module, context, settings.training)
     module.export_policy(context.output_dir / "policy.pt")  # for the end-to-end evaluation
     acting = module.acting.agent if module.acting.agent is not None else module.acting.rule
     episodes = evaluate(

@@ -221,6 +221,7 @@ class DecisionModule(pl.LightningModule):
         )
         self.loss: PDQNLoss | PDDPGLoss | None = None
         agent_policy = None
+        exploration = s.exploration.for_run(total_frames)
         if s.parameterized_q:
             actor = ParamActor(observation_size, choices, params, s.hidden)
             critic = ParamCritic(observation_size, choices, params, s.hidden)
@@ -231,12 +232,12 @@ class DecisionModule(pl.LightningModule):
                 target_penalty=s.target_penalty,
                 actor_regulariser=s.actor_regulariser,
             )
-            agent_policy = PDQNPolicy(actor, critic, choices, params, s.exploration)
+            agent_policy = PDQNPolicy(actor, critic, choices, params, exploration)
         elif s.name == "pddpg":
             actor = CollapsedActor(observation_size, choices, params, s.hidden)
             critic = CollapsedCritic(observation_size, choices, params, s.hidden)
             self.loss = PDDPGLoss(actor, critic, gamma=s.gamma)
-            agent_policy = PDDPGPolicy(actor, choices, params, s.exploration)
+            agent_policy = PDDPGPolicy(actor, choices, params, exploration)
         self.acting = _Acting(agent_policy, rule, warmup_frames if s.learns else 0)
         out_keys = ["lane", "params"] + (["collapsed_action"] if s.name == "pddpg" else [])
         self.policy = TensorDictModule(

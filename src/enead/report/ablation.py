@@ -11,7 +11,9 @@ Per variant: its collided routes with their exact (Clopper-Pearson) interval, an
 baseline the differences in collided share, TTC-R, AC and DEC and the change of VEL, each with
 its paired 95 % bootstrap interval (enead.report.intervals) and what the interval says:
 "lower" or "higher" when it excludes 0, else "not distinguishable". The same for the drives
-on ground truth and under the safety shield where the jobs kept those episodes.
+on ground truth and under the safety shield where the jobs kept those episodes. A
+decision_gym multirun (its jobs' metrics name an ``env_id``) compares the mean greedy return
+instead, its evaluation episodes paired by training seed and episode seed.
 
     python -m enead.report.ablation SWEEP_DIR --baseline OVERRIDES  # -> SWEEP_DIR/ablation.md
 """
@@ -48,6 +50,13 @@ COMPARED = (
     ("dec", "difference", "DEC (m/s^2)"),
 )
 LOWER, HIGHER = "lower", "higher"
+# decision_gym's runs (enead.decision.gym_experiment): one drive, the mean return
+GYM_DRIVES = (("episodes", "greedy evaluation episodes"),)
+GYM_COMPARED = (("return", "difference", "mean return"),)
+
+
+def is_gym(variants: dict[str, list[dict[str, Any]]]) -> bool:
+    return all("env_id" in m for jobs in variants.values() for m in jobs)
 
 
 def _job_folders(sweep_dir: Path) -> list[Path]:
@@ -80,9 +89,9 @@ def load_variants(sweep_dir: Path) -> tuple[dict[str, list[dict[str, Any]]], lis
 
 def _episodes(metrics: dict[str, Any], key: str) -> list[dict[str, Any]]:
     # the training seed joins the pairing key: the same route of another seed is another pair
-    return [
-        {**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in usable(value_at(metrics, key))
-    ]
+    episodes = value_at(metrics, key)
+    episodes = (episodes or []) if "env_id" in metrics else usable(episodes)
+    return [{**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in episodes]
 
 
 def _reading(ci95: list[float | None]) -> str | None:
@@ -96,8 +105,10 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
         raise ValueError(
             f"baseline {baseline!r} is not a variant of the sweep; allowed: {list(variants)}"
         )
+    gym = is_gym(variants)
+    drives, compared = (GYM_DRIVES, GYM_COMPARED) if gym else (DRIVES, COMPARED)
     out: dict[str, Any] = {}
-    for key, _ in DRIVES:
+    for key, _ in drives:
         pooled = {
             name: [e for m in jobs for e in _episodes(m, key)] for name, jobs in variants.items()
         }
@@ -108,17 +119,15 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
         for name, episodes in pooled.items():
             if not episodes:
                 continue
-            count = sum(int(e["collided"]) for e in episodes)
-            entry = {
-                "runs": len(variants[name]),
-                "routes": len(episodes),
-                "collisions": count,
-                "share_ci95": intervals.share_interval(count, len(episodes)),
-                **{m: intervals.pooled(episodes, m) for m, _, _ in COMPARED},
-            }
+            entry: dict[str, Any] = {"runs": len(variants[name]), "routes": len(episodes)}
+            if not gym:
+                count = sum(int(e["collided"]) for e in episodes)
+                entry["collisions"] = count
+                entry["share_ci95"] = intervals.share_interval(count, len(episodes))
+            entry.update({m: intervals.pooled(episodes, m) for m, _, _ in compared})
             if name != baseline:
                 entry["against_baseline"] = {}
-                for metric, comparison, _ in COMPARED:
+                for metric, comparison, _ in compared:
                     result = intervals.compare(episodes, reference, metric, comparison)
                     entry["against_baseline"][metric] = {
                         **result,
@@ -136,26 +145,17 @@ def _interval(ci95: list[float | None]) -> str:
 def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
     """The markdown tables: per drive, each variant's figures, then its comparisons."""
     lines = []
-    for key, what in DRIVES:
+    gym = result.get("kind") == "gym"
+    drives, compared = (GYM_DRIVES, GYM_COMPARED) if gym else (DRIVES, COMPARED)
+    for key, what in drives:
         drive = result.get(key)
         if not drive:
             continue
-        lines += [f"## Test routes, {what}", ""]
+        lines += [f"## {what.capitalize() if gym else 'Test routes, ' + what}", ""]
+        lines += _figures(drive, baseline, gym)
         rows = []
         for name, entry in drive.items():
-            rows.append(
-                [
-                    f"`{name}`" + (" (baseline)" if name == baseline else ""),
-                    str(entry["runs"]),
-                    f"{entry['collisions']} / {entry['routes']} {_interval(entry['share_ci95'])}",
-                    *(cell(entry[m], ".2f") for m in ("ttc_r", "vel", "ac", "dec")),
-                ]
-            )
-        header = ["variant", "runs", "collided routes [95 % CI of the share]", "TTC-R (%)"]
-        lines += table(header + ["VEL (m/s)", "AC (m/s^3)", "DEC (m/s^2)"], rows)
-        rows = []
-        for name, entry in drive.items():
-            for metric, _, label in COMPARED:
+            for metric, _, label in compared:
                 c = entry.get("against_baseline", {}).get(metric)
                 if c is None:
                     continue
@@ -181,18 +181,45 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                 ],
                 rows,
             )
+    paired = (
+        "training seed and episode seed" if gym else "training seed, band, route and episode seed"
+    )
+    exact = "" if gym else ", a collided share's own interval is exact (Clopper-Pearson)"
     lines.append(
-        "Paired by training seed, band, route and episode seed; the intervals are paired "
-        "bootstrap (BCa) over those pairs, a collided share's own interval is exact "
-        "(Clopper-Pearson). 'lower' / 'higher': the interval excludes 0."
+        f"Paired by {paired}; the intervals are paired bootstrap (BCa) over those pairs{exact}. "
+        "'lower' / 'higher': the interval excludes 0."
     )
     return lines
+
+
+def _figures(drive: dict[str, Any], baseline: str, gym: bool) -> list[str]:
+    """Each variant's own figures: its mean return, or its collisions and driving metrics."""
+    rows = []
+    for name, entry in drive.items():
+        label = f"`{name}`" + (" (baseline)" if name == baseline else "")
+        if gym:
+            rows.append(
+                [label, str(entry["runs"]), str(entry["routes"]), cell(entry["return"], ".3f")]
+            )
+            continue
+        rows.append(
+            [
+                label,
+                str(entry["runs"]),
+                f"{entry['collisions']} / {entry['routes']} {_interval(entry['share_ci95'])}",
+                *(cell(entry[m], ".2f") for m in ("ttc_r", "vel", "ac", "dec")),
+            ]
+        )
+    if gym:
+        return table(["variant", "runs", "episodes", "mean return"], rows)
+    header = ["variant", "runs", "collided routes [95 % CI of the share]", "TTC-R (%)"]
+    return table(header + ["VEL (m/s)", "AC (m/s^3)", "DEC (m/s^2)"], rows)
 
 
 def write(sweep_dir: Path, baseline: str) -> Path:
     """SWEEP_DIR/ablation.md and ablation.json; returns the markdown's path."""
     variants, missing = load_variants(sweep_dir)
-    result = ablation(variants, baseline)
+    result = {"kind": "gym" if is_gym(variants) else "driving", **ablation(variants, baseline)}
     lines = [f"# Ablation against `{baseline}`", "", f"Sweep: `{sweep_dir}`.", ""]
     if missing:
         lines += [f"Jobs without metrics.json (left out): {', '.join(missing)}.", ""]

@@ -39,6 +39,7 @@ POOLED = {
     "ene_d": (lambda e: e["ene_d"] * e["distance_km"], lambda e: e["distance_km"]),
     "ene_d_steady": (lambda e: e["ene_d_steady"] * e["distance_km"], lambda e: e["distance_km"]),
     "collision_share": (lambda e: float(e["collided"]), lambda e: 1.0),
+    "return": (lambda e: e["return"], lambda e: 1.0),  # decision_gym's episodes: mean return
 }
 
 

@@ -4,12 +4,14 @@ A policy reads ``observation`` and ``action_mask`` and writes ``lane`` and ``par
 Dict action's keys under torchrl's GymWrapper). Under torchrl's DETERMINISTIC exploration
 type (evaluation) it acts greedily; otherwise (collection) it explores: epsilon-greedy on the
 lane choice among the allowed ones, Gaussian noise on the parameters, both annealed
-linearly over ``anneal_frames`` frames.
+linearly over ``anneal_frames`` frames (by default a third of the training's frames: 50,000
+of the driving agents' 150,000). The noise is one std per parameter, or one for all of them
+(so a task with another parameter count needs no new list).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 from torch import nn
@@ -24,10 +26,35 @@ class ExplorationSettings:
     epsilon_start: float = spec(0.5, help="lane-choice epsilon at the start", min=0.0, max=1.0)
     epsilon_end: float = spec(0.02, help="lane-choice epsilon after annealing", min=0.0, max=1.0)
     noise_start: list[float] = spec(
-        [0.3, 0.5], help="parameter noise std at the start (steering, velocity)", min=0.0
+        [0.3, 0.5],
+        help="parameter noise std at the start: one per parameter (the driving env's: "
+        "steering, velocity) or one for every parameter",
+        min=0.0,
     )
-    noise_end: list[float] = spec([0.05, 0.1], help="parameter noise std after annealing", min=0)
-    anneal_frames: int = spec(50_000, help="frames over which both anneal", min=1)
+    noise_end: list[float] = spec(
+        [0.05, 0.1], help="parameter noise std after annealing (as noise_start)", min=0
+    )
+    anneal_frames: int | None = spec(
+        None, help="frames over which both anneal (null: a third of the training's)", min=1
+    )
+
+    def for_run(self, total_frames: int) -> ExplorationSettings:
+        """These settings with ``anneal_frames`` resolved for a run of ``total_frames``."""
+        if self.anneal_frames is not None:
+            return self
+        return replace(self, anneal_frames=max(1, total_frames // ANNEAL_SHARE))
+
+
+ANNEAL_SHARE = 3  # the default annealing: the first third of the training's frames
+
+
+def _per_parameter(stds: list[float], params: int, key: str) -> torch.Tensor:
+    if len(stds) not in (1, params):
+        raise ValueError(
+            f"decision.agent.exploration.{key} = {stds}: give one std for every parameter "
+            f"or one per parameter (this env has {params})"
+        )
+    return torch.tensor(stds, dtype=torch.float32).expand(params).clone()
 
 
 def _random_allowed(mask: torch.Tensor) -> torch.Tensor:
@@ -44,13 +71,12 @@ def masked_argmax(q: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 class _Exploring(nn.Module):
     def __init__(self, exploration: ExplorationSettings, params: int) -> None:
         super().__init__()
+        if exploration.anneal_frames is None:
+            raise ValueError("exploration.anneal_frames unresolved: use for_run(total_frames)")
         self.exploration = exploration
         self.register_buffer("frames", torch.zeros((), dtype=torch.long))
-        if len(exploration.noise_start) != params or len(exploration.noise_end) != params:
-            raise ValueError(
-                f"exploration noise needs one std per parameter ({params}), got "
-                f"{exploration.noise_start} and {exploration.noise_end}"
-            )
+        self._noise_start = _per_parameter(exploration.noise_start, params, "noise_start")
+        self._noise_end = _per_parameter(exploration.noise_end, params, "noise_end")
 
     def progress(self) -> float:
         return min(1.0, float(self.frames) / self.exploration.anneal_frames)
@@ -60,9 +86,8 @@ class _Exploring(nn.Module):
         return e.epsilon_start + p * (e.epsilon_end - e.epsilon_start)
 
     def noise_std(self) -> torch.Tensor:
-        e, p = self.exploration, self.progress()
-        start, end = torch.tensor(e.noise_start), torch.tensor(e.noise_end)
-        return start + p * (end - start)
+        p = self.progress()
+        return self._noise_start + p * (self._noise_end - self._noise_start)
 
     @staticmethod
     def exploring() -> bool:
