@@ -6,6 +6,8 @@ import json
 import re
 from pathlib import Path
 
+import pytest
+
 from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
 
 from .metrics_doc import undocumented, unwritten
@@ -94,9 +96,11 @@ def test_a_stage_with_other_settings_starts_afresh_and_an_interrupted_one_resume
     (folder / "checkpoints").mkdir(parents=True)
     (folder / "checkpoints" / "last.ckpt").write_text("another configuration's weights")
     (folder / "stage.json").write_text(json.dumps({"overrides": ["other"]}) + "\n")
-    assert run_stage(energy, folder, smoke=True)[0] == "done"
+    status, seconds = run_stage(energy, folder, smoke=True)
+    assert status == "done" and seconds > 0
     assert not (folder / "checkpoints").exists() and (folder / "metrics.json").is_file()
-    assert run_stage(energy, folder, smoke=True)[0] == "cached"
+    # cached, with the time it took when it ran (a resumed reproduction's report keeps it)
+    assert run_stage(energy, folder, smoke=True) == ("cached", pytest.approx(seconds))
     # interrupted: same record, metrics.json not yet written, a checkpoint to resume from
     (folder / "metrics.json").unlink()
     (folder / "checkpoints").mkdir()

@@ -2,7 +2,7 @@
 # An agent of the decision stage on any parameterized-action gymnasium env (docs/decision.md,
 # "The agents on another env"):
 #   python -m enead.train +experiment=decision_gym agent=enead|pdqn|rpdqn|pddpg \
-#     [decision.env_id=ID] [decision.env_kwargs.KEY=VALUE]
+#     [decision.env_id=ID] [+decision.env_kwargs.KEY=VALUE]
 defaults:
   - /agent: enead
 
@@ -12,6 +12,7 @@ sweep_metrics: [test.return_mean]
 
 decision:
   env_id: enead/ParamTarget-v0
+  env_kwargs: {}              # gym.make keywords: +decision.env_kwargs.steps=10
   agent:
     warmup: random              # no rule driver outside the driving env
     exploration:

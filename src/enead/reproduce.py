@@ -180,7 +180,13 @@ def code_fingerprint() -> str:
     return digest.hexdigest()[:16]
 
 
+# beside stage.json (the cache key): how long the stage took when it last ran to the end
+STAGE_SECONDS = "stage_seconds.json"
+
+
 def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
+    """("done", seconds) after running the stage, or ("cached", the seconds it took when it
+    ran) when its outputs are those of the same key."""
     from enead import sweep
 
     overrides = [f"+experiment={stage.experiment}", *stage.overrides]
@@ -203,10 +209,12 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
         key["recipe"] = (sweeps_dir() / f"{stage.recipe}.yaml").read_text()
     if stage.module:  # the module reads the config itself; its arguments are its settings
         key["module"] = [stage.module, *(stage.smoke_args if smoke else stage.module_args)]
-    record = folder / "stage.json"
+    record, timing = folder / "stage.json", folder / STAGE_SECONDS
     previous = json.loads(record.read_text()) if record.is_file() else None
     if previous == key and stage.finished(folder):
-        return "cached", 0.0
+        # the time the stage took when it ran (a resumed reproduction's report keeps it)
+        ran = json.loads(timing.read_text()) if timing.is_file() else {}
+        return "cached", float(ran.get("seconds", 0.0))
     if previous != key and folder.exists():
         # The folder holds another configuration's outputs: its checkpoints and journals
         # would be resumed as this run's (a classifier would keep its old weights, a tuning
@@ -237,7 +245,9 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     done = subprocess.run(command)
     if done.returncode != 0 or not stage.finished(folder):
         raise SystemExit(f"stage {stage.name} failed (exit {done.returncode}); see {folder}")
-    return "done", time.perf_counter() - start
+    seconds = time.perf_counter() - start
+    timing.write_text(json.dumps({"seconds": seconds}) + "\n")
+    return "done", seconds
 
 
 def _file_hash(path: Path) -> str:
@@ -273,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
         status, seconds = run_stage(stage, root / stage.name, args.smoke)
         print(
             f"[{index}/{len(stages_to_run)}] {stage.name}: {status}"
-            + (f" in {seconds:.0f} s" if status == "done" else ""),
+            + (f" in {seconds:.0f} s" if status == "done" else f" (it ran in {seconds:.0f} s)"),
             flush=True,
         )
         stages[stage.name] = {"status": status, "seconds": seconds, "what": stage.what}
