@@ -228,6 +228,7 @@ def test_truncation_at_the_route_end_and_metrics(truth_env):
         "comfort",
         "impact",
         "lane_centre",
+        "lane_change",
         "collision",
     }
 

@@ -78,5 +78,6 @@ def test_an_episode_reports_metrics_with_the_energy_model(env):
         "comfort",
         "impact",
         "lane_centre",
+        "lane_change",
         "collision",
     }

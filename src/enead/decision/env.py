@@ -48,7 +48,7 @@ from enead.decision.observation import (
     observation_vector,
     surroundings,
 )
-from enead.decision.reward import RewardSettings, reward_terms, total
+from enead.decision.reward import RewardSettings, new_lane_traffic, reward_terms, total
 from enead.perception.configuration import Configuration
 from enead.perception.emulator import ground_truth
 from enead.perception.nds import BOX_FIELDS, Boxes
@@ -669,6 +669,7 @@ class DrivingEnv(gym.Env):
             lane_centre_offset_m=ego.lateral_offset_m,
             lane_width_m=self.lane_width_m,
             collided=collided,
+            new_lane=None if choice == KEEP else new_lane_traffic(truth, choice == LEFT),
         )
         reward = total(settings.reward, terms)
         episode.steps += 1
