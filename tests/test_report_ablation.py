@@ -139,3 +139,36 @@ def test_a_decision_gym_sweep_compares_the_mean_return_paired_by_episode(tmp_pat
     assert difference["reading"] == "higher"
     assert difference["ci95"][1] - difference["ci95"][0] < 1e-9  # every pair differs by 0.05
     assert "mean return" in markdown and "collided" not in markdown
+
+
+def test_the_interval_over_training_seeds_covers_the_seed_to_seed_spread(tmp_path):
+    """The variant gains +0.2 on seed 0's episodes and loses 0.1 on seed 1's, with little
+    episode noise: paired by episode (the networks fixed) its mean +0.05 reads 'higher', but
+    over the training seeds the two seeds disagree, so the recipe is not distinguishable."""
+    rng = np.random.default_rng(2)
+    number = 0
+    for seed, gain in ((0, 0.2), (1, -0.1)):
+        base = rng.uniform(0.0, 1.0, 100)
+        for agent, shift in (("pdqn", 0.0), ("enead", gain)):
+            noise = rng.normal(0.0, 0.01, 100)
+            episodes = [
+                {"episode": i, "seed": i, "return": float(b + shift + e)}
+                for i, (b, e) in enumerate(zip(base, noise, strict=True))
+            ]
+            folder = tmp_path / str(number)
+            (folder / ".hydra").mkdir(parents=True)
+            (folder / ".hydra/overrides.yaml").write_text(
+                yaml.safe_dump(["+experiment=decision_gym", f"agent={agent}", f"seed={seed}"])
+            )
+            metrics = {"seed": seed, "env_id": "enead/ParamTarget-v0", "episodes": episodes}
+            (folder / "metrics.json").write_text(json.dumps(metrics))
+            number += 1
+    variants, _ = ablation.load_variants(tmp_path)
+    result = ablation.ablation(variants, "agent=pdqn")["episodes"]["agent=enead"]
+    difference = result["against_baseline"]["return"]
+    assert difference["estimate"] == pytest.approx(0.05, abs=0.01)
+    assert difference["reading"] == "higher"  # the networks: every pair's own difference
+    over_seeds = difference["over_seeds"]
+    assert over_seeds["clusters"] == 2 and over_seeds["reading"] == "not distinguishable"
+    low, high = over_seeds["ci95"]
+    assert low < -0.05 and high > 0.15  # reaches towards each seed's own difference

@@ -94,6 +94,10 @@ def _episodes(metrics: dict[str, Any], key: str) -> list[dict[str, Any]]:
     return [{**e, "seed": (metrics.get("seed"), e.get("seed"))} for e in episodes]
 
 
+def _training_seed(episode: dict[str, Any]) -> Any:
+    return episode["seed"][0]  # (training seed, episode seed): see _episodes
+
+
 def _reading(ci95: list[float | None]) -> str | None:
     said = intervals.verdict(ci95, 0.0, "<=")
     return {intervals.MET: LOWER, intervals.NOT_MET: HIGHER}.get(said, said)
@@ -129,9 +133,13 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
                 entry["against_baseline"] = {}
                 for metric, comparison, _ in compared:
                     result = intervals.compare(episodes, reference, metric, comparison)
+                    seeds = intervals.compare_over_clusters(
+                        episodes, reference, metric, comparison, _training_seed
+                    )
                     entry["against_baseline"][metric] = {
                         **result,
                         "reading": _reading(result["ci95"]),
+                        "over_seeds": {**seeds, "reading": _reading(seeds["ci95"])},
                     }
             drive[name] = entry
         out[key] = drive
@@ -159,6 +167,7 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                 c = entry.get("against_baseline", {}).get(metric)
                 if c is None:
                     continue
+                seeds = c.get("over_seeds") or {"ci95": [None, None], "clusters": 0}
                 rows.append(
                     [
                         f"`{name}`",
@@ -167,26 +176,22 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                         _interval(c["ci95"]),
                         str(c["pairs"]),
                         c["reading"] or "-",
+                        f"{_interval(seeds['ci95'])} ({seeds['clusters']} seeds)",
+                        seeds.get("reading") or "-",
                     ]
                 )
         if rows:
-            lines += table(
-                [
-                    "variant",
-                    "against the baseline",
-                    "estimate",
-                    "95 % interval",
-                    "pairs",
-                    "reading",
-                ],
-                rows,
-            )
+            header = ["variant", "against the baseline", "estimate", "95 % interval, networks"]
+            header += ["pairs", "reading", "95 % interval over training seeds", "reading"]
+            lines += table(header, rows)
     paired = (
         "training seed and episode seed" if gym else "training seed, band, route and episode seed"
     )
     exact = "" if gym else ", a collided share's own interval is exact (Clopper-Pearson)"
     lines.append(
-        f"Paired by {paired}; the intervals are paired bootstrap (BCa) over those pairs{exact}. "
+        f"Paired by {paired}. 'networks': paired bootstrap (BCa) over those pairs, a verdict on "
+        "the trained networks; 'over training seeds': a two-level bootstrap (seeds, then pairs "
+        f"within them), a verdict on the recipe, crude below 5 seeds{exact}. "
         "'lower' / 'higher': the interval excludes 0."
     )
     return lines

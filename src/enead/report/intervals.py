@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 import warnings
 from collections import defaultdict
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -122,14 +123,7 @@ def compare(
     n = len(a)
     if n == 0:
         return {"estimate": None, "ci95": [None, None], "pairs": 0}
-    columns_a, columns_b = _all_columns(a, metric), _all_columns(b, metric)
-    combine = COMPARISONS[comparison]
-
-    def statistic(index, axis=-1):
-        index = np.moveaxis(np.asarray(index), axis, -1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return combine(_metric(columns_a, index, metric), _metric(columns_b, index, metric))
-
+    statistic = _paired_statistic(a, b, metric, comparison)
     estimate = float(statistic(np.arange(n)))
     low = high = None  # one pair (or an undefined estimate) has no interval
     if n > 1 and math.isfinite(estimate):
@@ -151,6 +145,55 @@ def compare(
             tail = 100.0 * (1.0 - CONFIDENCE) / 2.0
             low, high = (float(v) for v in np.percentile(finite, [tail, 100.0 - tail]))
     return {"estimate": estimate, "ci95": [low, high], "pairs": n}
+
+
+def _paired_statistic(a, b, metric: str, comparison: str):
+    """statistic(index, axis=-1): the comparison on the aligned pairs ``index`` selects."""
+    columns_a, columns_b = _all_columns(a, metric), _all_columns(b, metric)
+    combine = COMPARISONS[comparison]
+
+    def statistic(index, axis=-1):
+        index = np.moveaxis(np.asarray(index), axis, -1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return combine(_metric(columns_a, index, metric), _metric(columns_b, index, metric))
+
+    return statistic
+
+
+def compare_over_clusters(
+    a: list[dict[str, Any]],
+    b: list[dict[str, Any]],
+    metric: str,
+    comparison: str,
+    cluster: Callable[[dict[str, Any]], Any],
+    *,
+    seed: int = SEED,
+    resamples: int = RESAMPLES,
+) -> dict[str, Any]:
+    """As :func:`compare`, with a two-level bootstrap: draw clusters of pairs (the training
+    seeds) with replacement, then pairs within each drawn cluster, so the interval (95 %
+    percentile) covers the spread between clusters as well as within them: a verdict on a
+    recipe, not on its trained networks. {"estimate", "ci95", "pairs", "clusters"}; no
+    interval with fewer than 2 clusters (with 2, only three cluster draws exist: crude)."""
+    a, b = pair_routes(a, b)
+    labels = [cluster(e) for e in a]
+    groups = [np.flatnonzero([x == label for x in labels]) for label in dict.fromkeys(labels)]
+    out = {"estimate": None, "ci95": [None, None], "pairs": len(a), "clusters": len(groups)}
+    if not a:
+        return out
+    statistic = _paired_statistic(a, b, metric, comparison)
+    out["estimate"] = float(statistic(np.arange(len(a))))
+    if len(groups) < 2:
+        return out
+    rng = np.random.default_rng(seed)
+    values = np.empty(resamples)
+    for r in range(resamples):
+        drawn = (groups[k] for k in rng.integers(len(groups), size=len(groups)))
+        values[r] = statistic(np.concatenate([g[rng.integers(len(g), size=len(g))] for g in drawn]))
+    finite = values[np.isfinite(values)]
+    tail = 100.0 * (1.0 - CONFIDENCE) / 2.0
+    out["ci95"] = [float(v) for v in np.percentile(finite, [tail, 100.0 - tail])]
+    return out
 
 
 def verdict(ci95: list[float | None], bound: float, direction: str) -> str | None:
