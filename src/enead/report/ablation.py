@@ -146,6 +146,10 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
     return out
 
 
+def _seeds(count: int) -> str:
+    return f"{count} seed" + ("" if count == 1 else "s")
+
+
 def _interval(ci95: list[float | None]) -> str:
     return f"[{cell(ci95[0], '.3f')}, {cell(ci95[1], '.3f')}]"
 
@@ -176,7 +180,7 @@ def ablation_lines(result: dict[str, Any], baseline: str) -> list[str]:
                         _interval(c["ci95"]),
                         str(c["pairs"]),
                         c["reading"] or "-",
-                        f"{_interval(seeds['ci95'])} ({seeds['clusters']} seeds)",
+                        f"{_interval(seeds['ci95'])} ({_seeds(seeds['clusters'])})",
                         seeds.get("reading") or "-",
                     ]
                 )
