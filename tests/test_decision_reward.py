@@ -81,7 +81,10 @@ def test_the_env_scores_the_term_on_lane_change_decisions_only(tmp_path):
     from enead.decision.env import KEEP, LEFT, RIGHT, DrivingEnv
 
     env = DrivingEnv(
-        {"routes": {"count": 10, "duration_s": 8.0}, "perception": {"mode": "ground_truth"}},
+        {
+            "routes": {"count": 10, "duration_s": 8.0, "bands": ["high"]},  # dense: gaps close
+            "perception": {"mode": "ground_truth"},
+        },
         cache_dir=tmp_path,
     )
     try:
@@ -98,6 +101,7 @@ def test_the_env_scores_the_term_on_lane_change_decisions_only(tmp_path):
             if terminated or truncated:
                 break
         assert any(decided)  # the route let the ego change lanes
+        assert any(scored)  # and at least one change went into a closing or occupied gap
         assert not any(s and not d for s, d in zip(scored, decided, strict=True))
     finally:
         env.close()

@@ -176,7 +176,6 @@ def _trainer(context: RunContext, training: TrainingSettings, label: str, callba
 def build_module(settings: Settings, context: RunContext):
     from torchrl.collectors import Collector
 
-    from enead.decision.module import DecisionModule
     from enead.decision.wrappers import check_spaces, process_collector, to_torchrl
 
     probe = _env(settings.env, "train", context)
@@ -194,20 +193,38 @@ def build_module(settings: Settings, context: RunContext):
         # while this one learns, with the learner's weights as they change
         return process_collector(EnvFactory(settings.env, context), policy, frames_per_batch)
 
-    t = settings.training
+    return decision_module(
+        settings.agent,
+        (observation_size, choices, params),
+        settings.training,
+        make_collector,
+        range_m=context.shared["world"].sensor.range_m,
+        accel_scale_mps2=settings.env.accel_scale_mps2,
+    )
+
+
+def decision_module(
+    agent: AgentSettings,
+    spaces: tuple[int, int, int],
+    training: TrainingSettings,
+    make_collector,
+    **rule_scales: float,
+):
+    """The agent's LightningModule for ``spaces`` (observation size, K, P) with the training
+    budget's sizes; ``rule_scales``: the rule driver's, on the driving env."""
+    from enead.decision.module import DecisionModule
+
+    t = training
     return DecisionModule(
-        asdict(settings.agent),
-        observation_size,
-        choices,
-        params,
+        asdict(agent),
+        *spaces,
         total_frames=t.total_frames,
         frames_per_batch=t.frames_per_batch,
         updates_per_frame=t.updates_per_frame,
         warmup_frames=t.warmup_frames,
         learn_start=t.learn_start,
-        range_m=context.shared["world"].sensor.range_m,
-        accel_scale_mps2=settings.env.accel_scale_mps2,
         make_collector=make_collector,
+        **rule_scales,
     )
 
 

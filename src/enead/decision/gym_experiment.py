@@ -31,8 +31,9 @@ import torch
 from enead.config.schemas import spec
 from enead.decision import PARAM_TARGET_ID
 from enead.decision.agents import AgentSettings
-from enead.decision.experiment import TrainingSettings, train_module
+from enead.decision.experiment import TrainingSettings, decision_module, train_module
 from enead.utils.run import RunContext
+from enead.utils.stats import mean_ci95
 
 log = logging.getLogger(__name__)
 
@@ -93,13 +94,17 @@ class GymFactory:
     def __init__(self, env_id: str, env_kwargs: dict[str, Any], seed: int) -> None:
         self.env_id, self.env_kwargs, self.seed = env_id, dict(env_kwargs), seed
 
-    def __call__(self):
+    def make(self):
+        """The seeded torchrl env, in this process (the learner keeps its thread count)."""
         from enead.decision.wrappers import to_torchrl
 
-        torch.set_num_threads(1)
         env = to_torchrl(make_env(self.env_id, self.env_kwargs))
         env.set_seed(self.seed)
         return env
+
+    def __call__(self):  # in a collector's worker process: one thread
+        torch.set_num_threads(1)
+        return self.make()
 
 
 def greedy_episodes(
@@ -139,16 +144,13 @@ def greedy_episodes(
 
 
 def mean_interval(values: list[float], seed: int = 0) -> list[float | None]:
-    """The 95 % BCa bootstrap interval of the mean of ``values`` (None with fewer than 2)."""
-    from scipy import stats
-
-    data = np.asarray(values, dtype=float)
-    if len(data) < 2 or np.ptp(data) == 0.0:
-        return [float(data.mean()), float(data.mean())] if len(data) else [None, None]
-    result = stats.bootstrap(
-        (data,), np.mean, n_resamples=4999, method="BCa", random_state=np.random.default_rng(seed)
+    """The 95 % BCa bootstrap interval of the mean return ([v, v] for one episode)."""
+    if not values:
+        return [None, None]
+    interval = mean_ci95(
+        values, random_state=np.random.default_rng(seed), method="BCa", resamples=4999
     )
-    return [float(v) for v in result.confidence_interval]
+    return interval if interval is not None else [float(values[0])] * 2
 
 
 def summary(episodes: list[dict[str, Any]]) -> dict[str, Any]:
@@ -185,33 +187,20 @@ class GreedyEvaluation(pl.Callback):
 def build_module(settings: Settings, seed: int):
     from torchrl.collectors import Collector
 
-    from enead.decision.module import DecisionModule
     from enead.decision.wrappers import check_spaces, process_collector
 
     probe = make_env(settings.env_id, settings.env_kwargs)
-    observation_size, choices, params = check_spaces(probe)
+    spaces = check_spaces(probe)
     probe.close()
     factory = GymFactory(settings.env_id, settings.env_kwargs, seed)
+    t = settings.training
 
     def make_collector(policy):
-        t = settings.training
         if t.collector_process:
             return process_collector(factory, policy, t.frames_per_batch)
-        return Collector(factory(), policy, frames_per_batch=t.frames_per_batch)
+        return Collector(factory.make(), policy, frames_per_batch=t.frames_per_batch)
 
-    t = settings.training
-    return DecisionModule(
-        asdict(settings.agent),
-        observation_size,
-        choices,
-        params,
-        total_frames=t.total_frames,
-        frames_per_batch=t.frames_per_batch,
-        updates_per_frame=t.updates_per_frame,
-        warmup_frames=t.warmup_frames,
-        learn_start=t.learn_start,
-        make_collector=make_collector,
-    )
+    return decision_module(settings.agent, spaces, t, make_collector)
 
 
 def _plot(output_dir: Path, history: list[dict[str, Any]], final: dict[str, Any], title: str):
@@ -261,7 +250,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "agent": settings.agent.name,
         "env_id": settings.env_id,
         "env_kwargs": settings.env_kwargs,
-        "exploration": asdict(module.settings.exploration.for_run(settings.training.total_frames)),
+        "exploration": asdict(module.acting.agent.exploration),  # anneal_frames resolved
         "training": trained,
         "test": final,
         "evaluations": hook.history,

@@ -21,6 +21,7 @@ from enead.perception.levels import (
     LevelSettings,
     kind_of,
 )
+from enead.utils.stats import mean_ci95
 
 
 def cut_sorted(
@@ -240,23 +241,6 @@ def _coarse_levels(specs, nds, group_by, cuts) -> dict[str, dict[str, int]]:
     return result
 
 
-def _bootstrap_ci(values: np.ndarray, seed: int) -> list[float] | None:
-    """95 % percentile bootstrap interval of the mean (scipy), None below two values."""
-    from scipy.stats import bootstrap
-
-    if len(values) < 2 or np.ptp(values) == 0.0:
-        return None if len(values) < 2 else [float(values[0])] * 2
-    ci = bootstrap(
-        (values,),
-        np.mean,
-        confidence_level=0.95,
-        n_resamples=2000,
-        method="percentile",
-        random_state=seed,
-    ).confidence_interval
-    return [float(ci.low), float(ci.high)]
-
-
 def _paper_levels(nds: np.ndarray, count: int) -> np.ndarray:
     """The paper's rule on one score per scenario: sorted, cut into equal groups (0: no NDS)."""
     from enead.perception.difficulty import assign_levels
@@ -300,7 +284,9 @@ def build_levels(
                 "scenarios": int((level == number).sum()),
                 "kinds": sorted(k for k, v in table.items() if v == number),
                 "nds_mean": float(values.mean()) if len(values) else None,
-                "nds_ci95": _bootstrap_ci(values, seed + number),
+                "nds_ci95": mean_ci95(
+                    values, random_state=seed + number, method="percentile", resamples=2000
+                ),
             }
         )
     data: dict[str, Any] = {

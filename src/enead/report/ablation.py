@@ -55,7 +55,7 @@ GYM_DRIVES = (("episodes", "greedy evaluation episodes"),)
 GYM_COMPARED = (("return", "difference", "mean return"),)
 
 
-def is_gym(variants: dict[str, list[dict[str, Any]]]) -> bool:
+def _is_gym(variants: dict[str, list[dict[str, Any]]]) -> bool:
     return all("env_id" in m for jobs in variants.values() for m in jobs)
 
 
@@ -104,14 +104,15 @@ def _reading(ci95: list[float | None]) -> str | None:
 
 
 def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[str, Any]:
-    """{drive: {variant: {runs, routes, collisions, share_ci95, against_baseline}}}."""
+    """{"kind": "driving" | "gym", drive: {variant: {runs, routes, collisions, share_ci95,
+    against_baseline}}}."""
     if baseline not in variants:
         raise ValueError(
             f"baseline {baseline!r} is not a variant of the sweep; allowed: {list(variants)}"
         )
-    gym = is_gym(variants)
+    gym = _is_gym(variants)
     drives, compared = (GYM_DRIVES, GYM_COMPARED) if gym else (DRIVES, COMPARED)
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {"kind": "gym" if gym else "driving"}
     for key, _ in drives:
         pooled = {
             name: [e for m in jobs for e in _episodes(m, key)] for name, jobs in variants.items()
@@ -228,7 +229,7 @@ def _figures(drive: dict[str, Any], baseline: str, gym: bool) -> list[str]:
 def write(sweep_dir: Path, baseline: str) -> Path:
     """SWEEP_DIR/ablation.md and ablation.json; returns the markdown's path."""
     variants, missing = load_variants(sweep_dir)
-    result = {"kind": "gym" if is_gym(variants) else "driving", **ablation(variants, baseline)}
+    result = ablation(variants, baseline)
     lines = [f"# Ablation against `{baseline}`", "", f"Sweep: `{sweep_dir}`.", ""]
     if missing:
         lines += [f"Jobs without metrics.json (left out): {', '.join(missing)}.", ""]
