@@ -255,8 +255,9 @@ def test_emulated_perception_perturbs_what_the_policy_sees(tmp_path):
         # frame 0 (reset), then the frames of 40 steps: the detector runs on every fifth
         frames = 1 + 40 * env.frames_per_step
         runs = -(-frames // 5)
-        assert env._stream.runs == runs
-        assert env._stream.flops == pytest.approx(runs * env._stream.flops_per_run)
+        stream = env.perception.stream
+        assert stream.runs == runs
+        assert stream.flops == pytest.approx(runs * stream.flops_per_run)
     finally:
         env.close()
     assert np.mean(differences) > 1e-3  # detector errors, misses and ghosts show
@@ -285,7 +286,7 @@ def test_each_route_runs_its_difficulty_levels_configuration(tmp_path, small_lev
             _, info = env.reset(options={"route": index})
             assert info["level"] == env.route_level[route.index]
             assert info["configuration"]["model"] == by_level[info["level"] - 1]["model"]
-            assert env._stream.configuration.skip == by_level[info["level"] - 1]["skip"]
+            assert env.perception.stream.configuration.skip == by_level[info["level"] - 1]["skip"]
     finally:
         env.close()
 
@@ -398,7 +399,7 @@ def test_a_prediction_configuration_finds_the_trained_predictor_in_the_cache(tmp
         env.reset(seed=0, options={"route": 0})
         for _ in range(5):
             env.step(action())
-        assert env.predictor is not None and env._stream.flops > 0
+        assert env.perception.predictor is not None and env.perception.stream.flops > 0
     finally:
         env.close()
 

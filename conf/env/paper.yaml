@@ -1,6 +1,7 @@
 # The driving environment of the decision and end-to-end experiments (one definition, so both
 # drive the same routes). Schema: enead.decision.env.EnvSettings.
 backend: sumo
+lateral_model: sublane       # kinematic: SUMO without its sublane model, the ego moved by EneAD (docs/world.md)
 routes: {count: 55, duration_s: 40.0}   # the paper's 55 routes, 4:1 train/test
 perception:
   mode: emulated

@@ -1,6 +1,6 @@
 """The driving env's speed against an earlier version of the code, and that both drive alike.
 
-    .venv/bin/python tests/benchmarks/env_speedup.py BASELINE_TREE [steps]
+    .venv/bin/python tests/benchmarks/env_speedup.py BASELINE_TREE [steps] [LATERAL_MODEL]
 
 BASELINE_TREE is a checkout of the earlier code (``git worktree add /tmp/base <commit>``).
 Each tree drives the throughput benchmark's env (throughput_env.py: medium density, random
@@ -8,6 +8,9 @@ policy) in its own process, in the three modes the benchmark measures, and recor
 step's observation and reward; the script prints steps/s of both, their ratio (the figure
 docs/performance.md records) and the largest difference between the two trajectories,
 which is 0 (or rounding, < 1e-9) when the new code computes what the old one did.
+LATERAL_MODEL (``sublane`` or ``kinematic``) sets this tree's ``lateral_model``; the baseline
+keeps its default. With BASELINE_TREE = ``.`` the ratio is then the one world against the
+other in the same code (the trajectories differ: different worlds).
 """
 
 from __future__ import annotations
@@ -25,11 +28,12 @@ HERE = Path(__file__).resolve().parent
 MODES = (("emulated", 1.0), ("emulated", 0.0), ("ground_truth", 0.0))
 
 
-def record(mode: str, coast_s: float, steps: int, out: str) -> None:
+def record(mode: str, coast_s: float, steps: int, out: str, lateral_model: str = "") -> None:
     """Drive ``steps`` steps (after 100 to warm up) and save the trajectory and the time."""
     from throughput_env import throughput_env
 
-    env = throughput_env(mode, coast_s, tempfile.mkdtemp())
+    world = (lateral_model,) if lateral_model else ()  # an older tree's takes three arguments
+    env = throughput_env(mode, coast_s, tempfile.mkdtemp(), *world)
     rng = np.random.default_rng(0)
     shape = env.action_space["params"].shape
     actions = [
@@ -51,20 +55,23 @@ def record(mode: str, coast_s: float, steps: int, out: str) -> None:
     np.savez(out, observation=np.array(observations), reward=np.array(rewards), seconds=seconds)
 
 
-def run_tree(tree: Path, mode: str, coast_s: float, steps: int, out: str) -> dict:
+def run_tree(
+    tree: Path, mode: str, coast_s: float, steps: int, out: str, lateral_model: str = ""
+) -> dict:
     env = {**os.environ, "PYTHONPATH": f"{tree / 'src'}{os.pathsep}{tree / 'tests/benchmarks'}"}
     command = [sys.executable, __file__, "--record", mode, str(coast_s), str(steps), out]
+    command += [lateral_model] if lateral_model else []
     subprocess.run(command, env=env, check=True, cwd=tree)
     with np.load(out) as data:
         return {name: data[name] for name in data.files}
 
 
-def main(baseline: Path, steps: int) -> None:
+def main(baseline: Path, steps: int, lateral_model: str = "") -> None:
     current = HERE.parent.parent
     with tempfile.TemporaryDirectory() as folder:
         for mode, coast_s in MODES:
             old = run_tree(baseline, mode, coast_s, steps, f"{folder}/old.npz")
-            new = run_tree(current, mode, coast_s, steps, f"{folder}/new.npz")
+            new = run_tree(current, mode, coast_s, steps, f"{folder}/new.npz", lateral_model)
             old_rate, new_rate = steps / float(old["seconds"]), steps / float(new["seconds"])
             difference = max(
                 float(np.abs(old[k] - new[k]).max()) for k in ("observation", "reward")
@@ -78,6 +85,10 @@ def main(baseline: Path, steps: int) -> None:
 
 if __name__ == "__main__":
     if sys.argv[1] == "--record":
-        record(sys.argv[2], float(sys.argv[3]), int(sys.argv[4]), sys.argv[5])
+        record(sys.argv[2], float(sys.argv[3]), int(sys.argv[4]), sys.argv[5], *sys.argv[6:7])
     else:
-        main(Path(sys.argv[1]).resolve(), int(sys.argv[2]) if len(sys.argv) > 2 else 1000)
+        main(
+            Path(sys.argv[1]).resolve(),
+            int(sys.argv[2]) if len(sys.argv) > 2 else 1000,
+            sys.argv[3] if len(sys.argv) > 3 else "",
+        )

@@ -22,13 +22,19 @@ PERCEPTION = {
 }
 
 
-def throughput_env(mode: str, coast_s: float, cache_dir) -> DrivingEnv:
-    """The env, reset on route 0 with seed 0 (``mode``: a key of PERCEPTION)."""
+def throughput_env(
+    mode: str, coast_s: float, cache_dir, lateral_model: str | None = None
+) -> DrivingEnv:
+    """The env, reset on route 0 with seed 0 (``mode``: a key of PERCEPTION;
+    ``lateral_model``: the env's own default when None)."""
+    settings = {
+        "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
+        "perception": {**PERCEPTION[mode], "tracking": {"coast_s": coast_s}},
+    }
+    if lateral_model is not None:
+        settings["lateral_model"] = lateral_model
     env = DrivingEnv(
-        {
-            "routes": {"count": 10, "duration_s": 600.0, "bands": ["medium"]},
-            "perception": {**PERCEPTION[mode], "tracking": {"coast_s": coast_s}},
-        },
+        settings,
         cache_dir=cache_dir,
     )
     env.reset(seed=0, options={"route": 0})

@@ -25,6 +25,7 @@ from enead.decision.agents import AgentSettings
 from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.metrics import aggregate, without_scored_boxes
+from enead.decision.route_plan import RoutePlan
 from enead.utils.run import RunContext
 
 log = logging.getLogger(__name__)
@@ -71,6 +72,18 @@ class Settings:
 def _make_env(
     settings: EnvSettings, split: str, shared: dict, cache_dir, level_source=None
 ) -> DrivingEnv:
+    """The env of ``split``; its routes, their levels and configurations planned here (read
+    from the levels artefact and the dictionary the run's inputs name) and injected."""
+    plan = RoutePlan.build(
+        settings,
+        split,
+        world=shared["world"],
+        energy=shared["energy"],
+        zoo=shared["perception"],
+        cache_dir=cache_dir,
+        levels=shared.get("levels"),
+        source_levels=getattr(level_source, "levels", None),
+    )
     return DrivingEnv(
         settings,
         split=split,
@@ -80,7 +93,7 @@ def _make_env(
         device=shared["device"],
         cache_dir=cache_dir,
         level_source=level_source,
-        levels=shared.get("levels"),
+        plan=plan,
     )
 
 

@@ -183,3 +183,59 @@ def _extent(corner_bearing, bearing):
         relative = _wrap(corner_bearing[k] - bearing)
         low, high = min(low, relative), max(high, relative)
     return low, high
+
+
+def first_contact(
+    ego_xy: NDArray,
+    ego_heading: float,
+    ego_length_m: float,
+    ego_width_m: float,
+    centre: NDArray,
+    heading: NDArray,
+    length: NDArray,
+    width: NDArray,
+) -> int:
+    """The index of the first of n footprints (centre (n, 2), heading, length, width) that
+    touches the ego's, -1 if none: rectangles, by the separating-axis test (they touch unless
+    an edge direction of one of them separates their projections; touching edges count)."""
+    return int(
+        _first_contact(
+            np.asarray(ego_xy, dtype=np.float64),
+            float(ego_heading),
+            float(ego_length_m),
+            float(ego_width_m),
+            np.asarray(centre, dtype=np.float64).reshape(-1, 2),
+            np.asarray(heading, dtype=np.float64),
+            np.asarray(length, dtype=np.float64),
+            np.asarray(width, dtype=np.float64),
+        )
+    )
+
+
+@numba.njit(cache=True)
+def _first_contact(ego_xy, ego_heading, ego_length, ego_width, centre, heading, length, width):
+    ego_radius = 0.5 * math.hypot(ego_length, ego_width)
+    for i in range(len(heading)):
+        dx, dy = centre[i, 0] - ego_xy[0], centre[i, 1] - ego_xy[1]
+        reach = ego_radius + 0.5 * math.hypot(length[i], width[i])
+        if dx * dx + dy * dy > reach * reach:
+            continue  # beyond each other's bounding circles
+        separated = False
+        for axis_heading in (ego_heading, heading[i]):
+            for turn in (0.0, 0.5 * math.pi):
+                ax, ay = math.cos(axis_heading + turn), math.sin(axis_heading + turn)
+                gap = abs(dx * ax + dy * ay)
+                ego_half = _half_extent(ego_heading, ego_length, ego_width, ax, ay)
+                other_half = _half_extent(heading[i], length[i], width[i], ax, ay)
+                if gap > ego_half + other_half:
+                    separated = True
+        if not separated:
+            return i
+    return -1
+
+
+@numba.njit(cache=True, inline="always")
+def _half_extent(yaw, length, width, ax, ay):
+    """Half the extent of a length x width rectangle turned by ``yaw`` along axis (ax, ay)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return 0.5 * length * abs(c * ax + s * ay) + 0.5 * width * abs(-s * ax + c * ay)

@@ -34,6 +34,11 @@ EGO_SIZE_M = (4.195, 1.8, 1.605)
 # SUMO's default minGap of the ego's vType (passenger): the gap its default rule registers a
 # collision below when the ego follows (world.collision_min_gap_factor = null)
 EGO_MIN_GAP_M = 2.5
+# The ego's lateral motion in the sublane model (SL2015): at most maxSpeedLat, changed by at
+# most lcAccelLat per second (SUMO's default, not set here); enead.world.kinematic_ego moves
+# the ego by the same rule where the sublane model is off
+EGO_MAX_SPEED_LAT_MPS = 2.0
+EGO_ACCEL_LAT_MPS2 = 1.0
 
 
 @dataclass
@@ -84,6 +89,7 @@ class HighwaySimulation:
     """A running scenario. Use as a context manager; ``step()`` advances 1/20 s."""
 
     _active: ClassVar[HighwaySimulation | None] = None
+    sublane_model: ClassVar[bool] = True  # policy mode runs SUMO's sublane model (SL2015)
 
     def __init__(
         self,
@@ -142,7 +148,7 @@ class HighwaySimulation:
         ]
         if self.world.collision_min_gap_factor is not None:
             arguments += ["--collision.mingap-factor", f"{self.world.collision_min_gap_factor:g}"]
-        if self.ego_control == "policy":
+        if self.ego_control == "policy" and self.sublane_model:
             arguments += ["--lateral-resolution", f"{self.world.lateral_resolution_m:g}"]
         elif self.world.lane_change_duration_s > 0.0:
             arguments += ["--lanechange.duration", f"{self.world.lane_change_duration_s:g}"]
@@ -201,7 +207,7 @@ class HighwaySimulation:
             width=width,
             height=height,
             vClass="passenger",
-            maxSpeedLat="2.0",
+            maxSpeedLat=f"{EGO_MAX_SPEED_LAT_MPS:g}",
             color="1,0,0",
         )
         bases = []

@@ -6,18 +6,35 @@ from pathlib import Path
 
 from enead.config.schemas import VehicleEnergyParams
 from enead.world.config import WorldConfig
+from enead.world.kinematic_ego import KinematicEgoSimulation
 from enead.world.scenario import ScenarioSpec
 from enead.world.sim import EGO_SIZE_M, EgoState, HighwaySimulation, Neighbours
 
+LATERAL_MODELS = ("sublane", "kinematic")
+
 
 class SumoBackend:
-    """One route at a time in SUMO at 20 Hz; Ene-D from SUMO's battery device."""
+    """One route at a time in SUMO at 20 Hz; Ene-D from SUMO's battery device.
+
+    ``lateral_model``: ``sublane`` moves the ego sideways with SUMO's sublane model (SL2015,
+    the traffic too); ``kinematic`` runs SUMO without it and moves the ego by the same rule
+    itself (enead.world.kinematic_ego: 4-8x cheaper SUMO steps at medium and high density).
+    """
 
     name = "sumo"
     ego_size_lwh = EGO_SIZE_M
 
-    def __init__(self, world: WorldConfig, energy: VehicleEnergyParams, cache_dir: Path) -> None:
+    def __init__(
+        self,
+        world: WorldConfig,
+        energy: VehicleEnergyParams,
+        cache_dir: Path,
+        lateral_model: str = "sublane",
+    ) -> None:
+        if lateral_model not in LATERAL_MODELS:
+            raise ValueError(f"lateral_model = {lateral_model!r}; allowed: {list(LATERAL_MODELS)}")
         self.world, self.energy, self.cache_dir = world, energy, Path(cache_dir)
+        self.lateral_model = lateral_model
         self.sim: HighwaySimulation | None = None
         self._battery_start = (0.0, 0.0)
 
@@ -27,9 +44,12 @@ class SumoBackend:
 
     def start(self, scenario: ScenarioSpec) -> None:
         self.close()
-        self.sim = HighwaySimulation(
-            self.world, scenario, self.energy, self.cache_dir, ego_control="policy"
-        )
+        if self.lateral_model == "kinematic":
+            self.sim = KinematicEgoSimulation(self.world, scenario, self.energy, self.cache_dir)
+        else:
+            self.sim = HighwaySimulation(
+                self.world, scenario, self.energy, self.cache_dir, ego_control="policy"
+            )
         self.sim.start()
         self._battery_start = self.sim.battery_energy_wh()
 
