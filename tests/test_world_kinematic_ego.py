@@ -117,33 +117,41 @@ def test_first_contact_counts_touching_edges_and_not_a_gap():
 
 
 @pytest.mark.sumo
-def test_the_ego_changes_sumos_lane_when_its_centre_crosses(world, cache):
-    """No sublane model: SUMO holds the ego on one lane and moves it across at the lane
-    boundary; its speed follows the policy's acceleration throughout."""
+@pytest.mark.parametrize("lane_switch", ["body", "centre"])
+def test_sumo_moves_the_ego_across_when_its_body_enters_the_lane(world, cache, lane_switch):
+    """No sublane model: SUMO holds the ego on one lane and moves it across once its body
+    overlaps the lane it moves into (``centre``: at the centre crossing); the ego's own lane
+    is its centre's throughout, and its speed follows the policy's acceleration."""
     width = world.road.lane_width_m
+    body_enters = (width - EGO_SIZE_M[1]) / 2.0
     with KinematicEgoSimulation(world, scenario(4.0), VehicleEnergyParams(), cache) as sim:
+        sim.lane_switch = lane_switch
         start_lane = sim.ego_state().lane
         start_speed = sim.ego_state().speed_mps
+        switch_at = body_enters if lane_switch == "body" else width / 2
         for frame in range(100):
             sim.apply_ego_control(0.5, lateral_target_m=(start_lane + 1) * width)
             sim.step()
             ego = sim.ego_state()
             sumo_lane = sim.libsumo.vehicle.getLaneIndex(EGO_ID)
             offset = sim.lateral_m - start_lane * width
-            assert sumo_lane == (start_lane + 1 if offset > width / 2 else start_lane), frame
-            assert ego.lane == sumo_lane
-            assert ego.lateral_offset_m == pytest.approx(sim.lateral_m - sumo_lane * width)
+            assert sumo_lane == start_lane + (offset > switch_at), frame
+            assert ego.lane == start_lane + (offset > width / 2)
+            assert ego.lateral_offset_m == pytest.approx(sim.lateral_m - ego.lane * width)
         assert sim.lateral_m == pytest.approx((start_lane + 1) * width)
         assert ego.speed_mps - start_speed == pytest.approx(100 * 0.5 * world.step_s, abs=1e-6)
         assert not sim.ego_collided()
 
 
 @pytest.mark.sumo
-def test_a_side_contact_is_a_collision_that_sumo_alone_would_miss(world, cache):
-    """The widest vehicle type kept alongside in the next lane; the ego steers into it. Without
-    the sublane model SUMO checks only the ego's lane, which the ego's centre has not left when
-    the bodies meet; the footprints find the contact."""
+@pytest.mark.parametrize("lane_switch", ["body", "centre"])
+def test_a_side_contact_is_found_when_the_bodies_meet(world, cache, lane_switch):
+    """The widest vehicle type kept alongside in the next lane; the ego steers into it. The
+    contact is registered in the frame the footprints meet: not earlier (SUMO, holding the
+    ego on the truck's lane once its body enters it, would see them overlap along the lane),
+    not later (SUMO, holding it on its own lane until the centre crosses, would miss it)."""
     with KinematicEgoSimulation(world, scenario(4.0), VehicleEnergyParams(), cache) as sim:
+        sim.lane_switch = lane_switch
         vehicle = sim.libsumo.vehicle
         ego = sim.ego_state()
         side_lane = ego.lane + 1
@@ -166,12 +174,11 @@ def test_a_side_contact_is_a_collision_that_sumo_alone_would_miss(world, cache):
                 contact = sim.ego_collision()
                 break
         assert contact is not None
-        assert EGO_ID not in sim.libsumo.simulation.getCollidingVehiclesIDList()
         assert contact["found_by"] == "footprints" and contact["type"] == "side"
         assert contact["ego"] == "collider"
         # the bodies met in this frame: the centres' lateral gap within one frame's motion of
         # the half widths, the ego's centre still in its own lane
-        gap = side_lane * width - sim.lateral_m
+        gap = side_lane * width + vehicle.getLateralLanePosition(side) - sim.lateral_m
         half_widths = (EGO_SIZE_M[1] + vehicle.getWidth(side)) / 2.0
         assert half_widths - 2.0 * world.step_s <= gap <= half_widths
         assert sim.ego_state().lane == ego.lane

@@ -14,7 +14,8 @@ paired 95 % bootstrap interval (enead.report.intervals, paired by route and seed
 verdict "not distinguishable" when the interval holds 0, and the seconds each world took;
 then each world's collisions by kind (SUMO's type or the footprints', whether the ego hit or
 was hit, whether it was changing lanes). ``--policies`` limits the drivers (``rule`` and the
-run folders' names).
+run folders' names); ``--lane-switch centre`` moves SUMO's ego across at the centre crossing
+instead of when its body enters the lane (the ablation of that choice).
 Every perception number is emulated.
 """
 
@@ -64,8 +65,11 @@ def drive_all(job: tuple) -> tuple[list[dict], float]:
 
     from enead.decision.experiment import _drive
 
-    name, run_dir, world, routes_count = job
+    name, run_dir, world, routes_count, lane_switch = job
     torch.set_num_threads(1)
+    from enead.world.kinematic_ego import KinematicEgoSimulation
+
+    KinematicEgoSimulation.lane_switch = lane_switch
     env_settings, shared, cache_dir, _ = run_settings(run_dir)
     env_settings = replace(
         env_settings,
@@ -111,15 +115,22 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--json", type=Path)
     parser.add_argument("--policies", nargs="*")
+    parser.add_argument("--lane-switch", choices=("body", "centre"), default="body")
     args = parser.parse_args()
     policies = [("rule", args.runs[0])] + [(run.name, run) for run in args.runs]
     policies = [p for p in policies if not args.policies or p[0] in args.policies]
-    jobs = [(name, run, world, args.routes_count) for name, run in policies for world in WORLDS]
+    jobs = [
+        (name, run, world, args.routes_count, args.lane_switch)
+        for name, run in policies
+        for world in WORLDS
+    ]
     with ProcessPoolExecutor(args.workers, mp_context=get_context("spawn")) as pool:
         results = dict(zip(jobs, pool.map(drive_all, jobs), strict=True))
     report = {}
     for name, run in policies:
-        (sub, sub_s), (kin, kin_s) = (results[(name, run, w, args.routes_count)] for w in WORLDS)
+        (sub, sub_s), (kin, kin_s) = (
+            results[(name, run, w, args.routes_count, args.lane_switch)] for w in WORLDS
+        )
         print(f"\n## {name}: {len(sub)} routes; sublane {sub_s:.0f} s, kinematic {kin_s:.0f} s")
         print("| metric | sublane | kinematic | kinematic - sublane [95 % CI] | verdict |")
         print("|---|---|---|---|---|")

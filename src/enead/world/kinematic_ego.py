@@ -9,17 +9,21 @@ world SUMO runs as the scenario dataset's clips do (LC2013, the traffic's lane c
   most maxSpeedLat, the lateral speed changed by at most lcAccelLat per second, and slowed so
   as to stop on the target), which reproduces SUMO's sublane trace of a lane change and of a
   steering offset to the last digit (tests/test_world_kinematic_ego.py);
-- SUMO holds the ego on the lane its centre is in and moves it across (``vehicle.moveTo``, at
-  the same place along the road, its speed kept) when the centre crosses a lane boundary, so
-  SUMO's traffic sees the ego in one lane, as LC2013 sees every vehicle;
+- SUMO holds the ego on one lane and moves it across (``vehicle.moveTo``, at the same place
+  along the road, its speed kept) as soon as its body overlaps the lane it is moving into, so
+  the followers there react from then on, as the sublane model's partial occupation makes them
+  (moving it at the centre crossing instead left those followers blind: on 100 routes the
+  recorded EneAD policy was hit from behind while changing lanes 16 times against 1 in the
+  sublane world; docs/world.md);
 - the ego's pose is SUMO's lane-centre pose shifted by its offset and turned by its lateral
   motion (as the sublane model turns a vehicle);
 - contact is found from the footprints (the ego's against every vehicle within the sensor's
-  range) beside SUMO's own rear-end check, so a side contact counts as in the sublane world.
+  range), rear-end and side alike, as the sublane world's SUMO finds it from the outlines.
 
-What differs from the sublane world is how the traffic reacts to the ego: a follower in the
-target lane reacts when the ego's centre enters its lane, not its body. How much that moves
-the driving metrics is measured (docs/world.md, tests/benchmarks/lateral_model_check.py).
+What still differs from the sublane world: SUMO's traffic sees the ego in one lane at a time
+(the follower in the lane it leaves stops reacting to it once it has moved across), and the
+traffic changes lanes by LC2013. How much that moves the driving metrics is measured, paired by
+route (tests/benchmarks/lateral_model_check.py; docs/world.md).
 """
 
 from __future__ import annotations
@@ -78,6 +82,7 @@ class KinematicEgoSimulation(HighwaySimulation):
     """A policy-driven scenario whose ego moves sideways by ``lateral_step`` (no sublane model)."""
 
     sublane_model = False
+    lane_switch = "body"  # or "centre": when SUMO moves the ego across (see _sumo_lane)
 
     def __init__(self, world, scenario, energy, cache_dir) -> None:
         super().__init__(world, scenario, energy, cache_dir, ego_control="policy")
@@ -92,7 +97,8 @@ class KinematicEgoSimulation(HighwaySimulation):
     def _setup(self) -> None:
         super()._setup()
         sumo = self.libsumo.vehicle
-        self.lateral_m = sumo.getLaneIndex(EGO_ID) * self.lane_width_m
+        self._held_lane = sumo.getLaneIndex(EGO_ID)
+        self.lateral_m = self._held_lane * self.lane_width_m
         self._lateral_target = self.lateral_m
         self._driving = True
 
@@ -117,13 +123,29 @@ class KinematicEgoSimulation(HighwaySimulation):
         super().step()
 
     def _move_sideways(self) -> None:
-        before = self._lane_of(self.lateral_m)
         self.lateral_m, self.lateral_speed_mps = lateral_step(
             self.lateral_m, self.lateral_speed_mps, self._lateral_target, self.world.step_s
         )
+        lane = self._sumo_lane()
+        if lane != self._held_lane:
+            self._move_to_lane(lane, (lane - self._held_lane) * self.lane_width_m)
+            self._held_lane = lane
+
+    def _sumo_lane(self) -> int:
+        """The lane SUMO holds the ego on. ``lane_switch = "body"``: the lane it is moving
+        into as soon as its body overlaps that lane (the followers there react from then on,
+        as the sublane model's partial occupation makes them), else its centre's lane;
+        ``"centre"``: always its centre's lane (followers react from the centre crossing)."""
         lane = self._lane_of(self.lateral_m)
-        if lane != before:
-            self._move_to_lane(lane, (lane - before) * self.lane_width_m)
+        if self.lane_switch == "centre":
+            return lane
+        offset = self.lateral_m - lane * self.lane_width_m
+        overlaps = abs(offset) > (self.lane_width_m - EGO_SIZE_M[1]) / 2.0
+        towards = offset * self.lateral_speed_mps > 0.0
+        neighbour = lane + (1 if offset > 0.0 else -1)
+        if overlaps and towards and 0 <= neighbour < self.scenario.lanes:
+            return neighbour
+        return lane
 
     def _lane_of(self, lateral_m: float) -> int:
         lane = int(math.floor(lateral_m / self.lane_width_m + 0.5))
@@ -173,10 +195,13 @@ class KinematicEgoSimulation(HighwaySimulation):
 
     # -- contact ----------------------------------------------------------------------------
     def ego_collided(self) -> bool:
-        return super().ego_collided() or self._footprint_contact() is not None
+        """Contact, from the footprints alone: SUMO's own check compares positions along a
+        lane, and the ego it holds on the lane it is moving into would overlap a vehicle
+        beside it there before their bodies meet."""
+        return self._footprint_contact() is not None
 
     def ego_collision(self) -> dict[str, Any] | None:
-        return super().ego_collision() or self._footprint_contact()
+        return self._footprint_contact()
 
     def _footprint_contact(self) -> dict[str, Any] | None:
         """The first neighbour whose footprint touches the ego's, described as SUMO describes
