@@ -10,7 +10,12 @@ import pytest
 
 from enead.config import VehicleEnergyParams
 from enead.energy.cycle import DrivingCycle
-from enead.energy.driving import driving_energy, heading_change_rad, step_energy_j
+from enead.energy.driving import (
+    driving_energy,
+    heading_change_rad,
+    step_energy_j,
+    turning_energy_j,
+)
 from enead.energy.sumo import emissions_driving_cycle, vtype_xml
 from enead.utils.sumo import sumo_binary
 
@@ -191,3 +196,16 @@ def test_accelerate_then_brake_loses_energy_to_both_efficiencies():
 def test_bad_traces_name_the_sample(speed, accel, dt, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
         driving_energy(speed, accel, dt)
+
+
+def test_turning_energy_is_the_difference_of_two_vectorised_steps():
+    params, rng = VehicleEnergyParams(), np.random.default_rng(0)
+    for _ in range(300):
+        v, a = float(rng.uniform(0.0, 35.0)), float(rng.uniform(-4.0, 3.0))
+        turns = rng.uniform(-0.2, 0.2, 2) * (rng.random(2) > 0.2)  # some steps do not turn
+        vectorised = step_energy_j(
+            np.full(2, v), np.full(2, a), 0.05, params, heading_change_rad=turns
+        )
+        expected = float(vectorised[0] - vectorised[1])
+        got = turning_energy_j(v, a, 0.05, params, float(turns[0]), float(turns[1]))
+        assert got == pytest.approx(expected, abs=1e-9)

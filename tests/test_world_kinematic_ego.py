@@ -206,3 +206,33 @@ def test_the_env_drives_the_kinematic_world(tmp_path):
         assert abs(env.backend.ego().lateral_offset_m) < 1e-9
     finally:
         env.close()
+
+
+@pytest.mark.sumo
+def test_a_lane_change_costs_the_battery_what_sumos_sublane_world_charges(world, cache):
+    """SUMO's battery device charges radial drag from the heading change per step: the
+    sublane world's ego turns while it changes lanes. Its extra energy over a lane change at
+    constant speed against the kinematic world's, which adds the turning SUMO does not see."""
+
+    def drive(simulation, shift_m: float) -> float:
+        with simulation as sim:
+            start = lateral_m(sim, world)
+            consumed, regenerated = sim.battery_energy_wh()
+            for frame in range(120):
+                sim.apply_ego_control(0.0, lateral_target_m=start + (shift_m if frame else 0.0))
+                sim.step()
+            after = sim.battery_energy_wh()
+        return (after[0] - consumed) - (after[1] - regenerated)
+
+    width = world.road.lane_width_m
+    energy = VehicleEnergyParams()
+    sublane = [
+        drive(HighwaySimulation(world, scenario(4.0), energy, cache, ego_control="policy"), s)
+        for s in (0.0, width)
+    ]
+    kinematic = [
+        drive(KinematicEgoSimulation(world, scenario(4.0), energy, cache), s) for s in (0.0, width)
+    ]
+    assert sublane[1] - sublane[0] > 0.05 * sublane[0]  # SUMO charges the lane change
+    assert kinematic[0] == pytest.approx(sublane[0], rel=0.01)
+    assert kinematic[1] - kinematic[0] == pytest.approx(sublane[1] - sublane[0], rel=0.05)

@@ -117,6 +117,39 @@ def step_energy_j(
     return battery + params.constant_power_intake_w * dt
 
 
+def turning_energy_j(
+    speed_mps: float,
+    accel_mps2: float,
+    dt_s: float,
+    params: VehicleEnergyParams,
+    heading_change_rad: float,
+    charged_change_rad: float,
+) -> float:
+    """One flat step's battery energy with ``heading_change_rad`` less that with
+    ``charged_change_rad`` (joules): what SUMO's balance adds for a turn it did not see.
+    Scalar arithmetic, per frame of the closed loop (numpy's per-call overhead is 100x the
+    arithmetic); equal to the difference of two ``step_energy_j`` calls (tested to 1e-9)."""
+    v, m = speed_mps, params.mass_kg
+    v0 = v - accel_mps2 * dt_s
+    mech = (
+        0.5 * (m + params.rotating_mass_kg) * (v * v - v0 * v0)
+        + 0.5 * AIR_DENSITY_KG_PER_M3 * params.front_surface_area_m2
+        * params.air_drag_coefficient * v**3 * dt_s
+        + params.roll_drag_coefficient * m * GRAVITY_MPS2 * v * dt_s
+    )  # fmt: skip
+
+    def battery(turn: float) -> float:
+        total = mech
+        if turn != 0.0:
+            radius = min(max(v * dt_s / abs(turn), MIN_RADIUS_M), MAX_RADIUS_M)
+            total += params.radial_drag_coefficient * m * v * v / radius
+        if total > 0.0:
+            return total / params.propulsion_efficiency
+        return total * params.recuperation_efficiency
+
+    return battery(heading_change_rad) - battery(charged_change_rad)
+
+
 def driving_energy(
     speed_mps: ArrayLike,
     accel_mps2: ArrayLike,

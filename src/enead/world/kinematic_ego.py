@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from enead.energy.driving import J_PER_WH, turning_energy_j
 from enead.world.config import VEHICLE_CLASSES
 from enead.world.geometry import first_contact
 from enead.world.network import EDGE_ID
@@ -47,6 +48,10 @@ from enead.world.sim import (
 )
 
 _EPS = 1e-9
+
+
+def _wrap(angle_rad: float) -> float:
+    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
 
 
 def lateral_step(
@@ -93,6 +98,9 @@ class KinematicEgoSimulation(HighwaySimulation):
         self._driving = False  # the policy drives from t = 0, after the warm-up
         self._neighbours: tuple[int, Neighbours] | None = None
         self._ego: tuple[int, EgoState] | None = None
+        self._lane_heading = 0.0
+        self._headings: tuple[float, float] | None = None  # the ego's and its lane's, last step
+        self.turning_wh = (0.0, 0.0)  # radial drag SUMO does not see: (consumed, regenerated)
 
     def _setup(self) -> None:
         super()._setup()
@@ -121,6 +129,38 @@ class KinematicEgoSimulation(HighwaySimulation):
         if self._driving:
             self._move_sideways()
         super().step()
+        if self._driving:
+            self._charge_turning()
+
+    def _charge_turning(self) -> None:
+        """SUMO's battery device charges a turning vehicle radial drag from its heading change
+        per step (the sublane world's ego turns by its lateral motion, a lane change at 24 m/s
+        costing it about 3 Wh); SUMO sees this ego on a lane centre, so the step's energy
+        with the ego's own heading change is added against that with the lane's, by the
+        energy model that reproduces SUMO's balance (enead.energy.driving.turning_energy_j)."""
+        ego = self.ego_state()
+        lane_heading = self._lane_heading
+        previous, self._headings = self._headings, (ego.heading_rad, lane_heading)
+        if previous is None:
+            return
+        own_turn = _wrap(ego.heading_rad - previous[0])
+        lane_turn = _wrap(lane_heading - previous[1])
+        if own_turn == lane_turn:  # no change of lateral speed: SUMO charged it all
+            return
+        extra_j = turning_energy_j(
+            ego.speed_mps, ego.accel_mps2, self.world.step_s, self.energy, own_turn, lane_turn
+        )
+        extra_wh = extra_j / J_PER_WH
+        self.turning_wh = (
+            self.turning_wh[0] + max(extra_wh, 0.0),
+            self.turning_wh[1] + max(-extra_wh, 0.0),
+        )
+
+    def battery_energy_wh(self) -> tuple[float, float]:
+        """SUMO's battery totals (consumed, regenerated) with the radial drag of the ego's own
+        turning added (``_charge_turning``)."""
+        consumed, regenerated = super().battery_energy_wh()
+        return consumed + self.turning_wh[0], regenerated + self.turning_wh[1]
 
     def _move_sideways(self) -> None:
         self.lateral_m, self.lateral_speed_mps = lateral_step(
@@ -177,7 +217,7 @@ class KinematicEgoSimulation(HighwaySimulation):
         """SUMO's pose (the front on the lane centre, the lane's heading) shifted by the ego's
         offset from that lane's centre and turned by its lateral motion."""
         offset = self.lateral_m - state.lane * self.lane_width_m
-        lane_heading = state.heading_rad
+        lane_heading = self._lane_heading = state.heading_rad
         heading = lane_heading + math.atan2(self.lateral_speed_mps, max(state.speed_mps, 0.1))
         half = EGO_SIZE_M[0] / 2.0
         front_x = state.xy[0] + half * math.cos(lane_heading) - offset * math.sin(lane_heading)
