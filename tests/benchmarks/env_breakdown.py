@@ -1,6 +1,6 @@
 """Where a decision step's time goes: wall-clock per component of the emulated, tracked env.
 
-    .venv/bin/python tests/benchmarks/env_breakdown.py [steps] [--ground-truth]
+    .venv/bin/python tests/benchmarks/env_breakdown.py [steps] [--ground-truth] [--kinematic]
 
 Wraps the env's per-frame pieces with timers (no profiler, so no profiler overhead) and
 prints milliseconds per decision step (two 20 Hz frames), BEVFusion-e on every frame at
@@ -8,6 +8,8 @@ medium density under a random policy, as the throughput benchmark drives it. Nes
 are included in their parents (``_occlusion`` inside ``snapshot``). ``--ground-truth``
 drives the same env with perception switched to ground truth: what is left is the floor
 that no perception work can lower (SUMO, its reads and the env's own bookkeeping).
+``--kinematic`` drives it with ``lateral_model=kinematic`` (SUMO without its sublane model;
+enead.world.kinematic_ego), timing that world's own pieces too.
 """
 
 from __future__ import annotations
@@ -22,9 +24,11 @@ import numpy as np
 from throughput_env import drive_randomly, throughput_env  # this folder (a script)
 
 import enead.decision.env as env_module
+import enead.decision.onboard as onboard
 import enead.perception.emulator as emulator
 import enead.perception.tracking as tracking
 import enead.world.clip as clip
+import enead.world.kinematic_ego as kinematic_ego
 import enead.world.sim as sim
 
 spent: dict[str, float] = collections.defaultdict(float)
@@ -44,10 +48,11 @@ def timed(owner, name: str, label: str | None = None) -> None:
     setattr(owner, name, wrapper)
 
 
-def main(steps: int = 1000, ground_truth: bool = False) -> None:
+def main(steps: int = 1000, ground_truth: bool = False, kinematic: bool = False) -> None:
+    ego = kinematic_ego.KinematicEgoSimulation
     for owner, name, label in (
         (env_module.DrivingEnv, "step", "env.step (all)"),
-        (env_module, "snapshot", "snapshot"),
+        (onboard, "snapshot", "snapshot"),
         (clip, "occlusion", "  occlusion"),
         (emulator.StreamingEmulator, "step", "streaming emulator"),
         (tracking.ObjectTracker, "update", "tracker"),
@@ -56,9 +61,15 @@ def main(steps: int = 1000, ground_truth: bool = False) -> None:
         (sim.HighwaySimulation, "neighbours", "SUMO neighbours"),
         (sim.HighwaySimulation, "ego_state", "SUMO ego state"),
         (sim.HighwaySimulation, "apply_ego_control", "SUMO control"),
+        (ego, "step", "kinematic: SUMO step + the ego's own"),
+        (ego, "_charge_turning", "  kinematic: turning energy"),
+        (ego, "_footprint_contact", "kinematic: footprint contact"),
+        (ego, "apply_ego_control", "kinematic: control"),
     ):
         timed(owner, name, label)
-    env = throughput_env("ground_truth" if ground_truth else "emulated", 1.0, tempfile.mkdtemp())
+    mode = "ground_truth" if ground_truth else "emulated"
+    world = ("kinematic",) if kinematic else ()
+    env = throughput_env(mode, 1.0, tempfile.mkdtemp(), *world)
     rng = np.random.default_rng(0)
     drive_randomly(env, 100, rng)  # warm up
     spent.clear()
@@ -70,4 +81,8 @@ def main(steps: int = 1000, ground_truth: bool = False) -> None:
 
 if __name__ == "__main__":
     numbers = [a for a in sys.argv[1:] if not a.startswith("--")]
-    main(int(numbers[0]) if numbers else 1000, ground_truth="--ground-truth" in sys.argv[1:])
+    main(
+        int(numbers[0]) if numbers else 1000,
+        ground_truth="--ground-truth" in sys.argv[1:],
+        kinematic="--kinematic" in sys.argv[1:],
+    )

@@ -119,8 +119,10 @@ class KinematicEgoSimulation(HighwaySimulation):
     ) -> None:
         """The ego's acceleration (SUMO's speed for the next step, as the sublane world) and
         its lateral target (moved by ``lateral_speed_mps`` or set; kept on the road)."""
-        vehicle, dt = self.libsumo.vehicle, self.world.step_s
-        vehicle.setSpeed(EGO_ID, max(0.0, vehicle.getSpeed(EGO_ID) + accel_mps2 * dt))
+        dt = self.world.step_s  # the speed from this step's subscription: no extra call
+        self.libsumo.vehicle.setSpeed(
+            EGO_ID, max(0.0, self.ego_state().speed_mps + accel_mps2 * dt)
+        )
         target = self._lateral_target if lateral_target_m is None else float(lateral_target_m)
         road = (self.scenario.lanes - 1) * self.lane_width_m
         self._lateral_target = float(np.clip(target + lateral_speed_mps * dt, 0.0, road))
