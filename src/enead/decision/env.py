@@ -76,6 +76,23 @@ from enead.world.sim import EGO_MIN_GAP_M
 log = logging.getLogger(__name__)
 
 
+def _spaces() -> tuple[spaces.Dict, spaces.Dict]:
+    """(observation space, action space), new objects per env (a space holds its own RNG)."""
+    observation = spaces.Dict(
+        {
+            "observation": spaces.Box(-5.0, 5.0, (OBSERVATION_SIZE,), np.float32),
+            "action_mask": spaces.MultiBinary(len(LANE_DECISIONS)),
+        }
+    )
+    action = spaces.Dict(
+        {
+            "lane": spaces.Discrete(len(LANE_DECISIONS)),
+            "params": spaces.Box(-1.0, 1.0, (len(LANE_DECISIONS), 2), np.float32),
+        }
+    )
+    return observation, action
+
+
 class DrivingEnv(gym.Env):
     """Highway driving with parameterized actions; see the module docstring.
 
@@ -144,18 +161,7 @@ class DrivingEnv(gym.Env):
             predictor=predictor,
             level_source=self.level_source,
         )
-        self.observation_space = spaces.Dict(
-            {
-                "observation": spaces.Box(-5.0, 5.0, (OBSERVATION_SIZE,), np.float32),
-                "action_mask": spaces.MultiBinary(len(LANE_DECISIONS)),
-            }
-        )
-        self.action_space = spaces.Dict(
-            {
-                "lane": spaces.Discrete(len(LANE_DECISIONS)),
-                "params": spaces.Box(-1.0, 1.0, (len(LANE_DECISIONS), 2), np.float32),
-            }
-        )
+        self.observation_space, self.action_space = _spaces()
         self._episode: Episode | None = None
         self._next_route = 0
         self.last_episode: dict[str, Any] | None = None
