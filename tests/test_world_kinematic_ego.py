@@ -19,6 +19,7 @@ from enead.world.scenario import ScenarioSpec
 from enead.world.sim import EGO_ID, EGO_SIZE_M, HighwaySimulation
 
 from .test_decision_env import action
+from .test_world import scenario as world_scenario
 
 
 @pytest.fixture(scope="module")
@@ -35,17 +36,8 @@ def cache(tmp_path_factory):
     return tmp_path_factory.mktemp("cache")
 
 
-def scenario(density: float, lanes: int = 4, seed: int = 3) -> ScenarioSpec:
-    return ScenarioSpec(
-        index=0,
-        seed=seed,
-        lanes=lanes,
-        speed_limit_mps=33.33,
-        density_veh_per_km_lane=density,
-        condition="clear",
-        severity=0,
-        duration_s=10.0,
-    )
+def scenario(density: float) -> ScenarioSpec:
+    return world_scenario(density, lanes=4, seed=3)
 
 
 def lateral_m(sim, world) -> float:

@@ -35,7 +35,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from collision_causes import run_settings  # noqa: E402
 
-from enead.decision.env import DrivingEnv  # noqa: E402
 from enead.report.intervals import compare, pooled  # noqa: E402
 
 WORLDS = ("sublane", "kinematic")
@@ -63,7 +62,7 @@ def drive_all(job: tuple) -> tuple[list[dict], float]:
     """Every test route of one (policy, world): the episodes and the seconds they took."""
     import torch
 
-    from enead.decision.experiment import _drive
+    from enead.decision.experiment import _drive, _make_env
 
     name, run_dir, world, routes_count, lane_switch = job
     torch.set_num_threads(1)
@@ -76,16 +75,7 @@ def drive_all(job: tuple) -> tuple[list[dict], float]:
         lateral_model=world,
         routes=replace(env_settings.routes, count=routes_count),
     )
-    env = DrivingEnv(
-        env_settings,
-        split="test",
-        world=shared["world"],
-        energy=shared["energy"],
-        zoo=shared["perception"],
-        device=shared["device"],
-        cache_dir=cache_dir,
-        levels=shared["levels"],
-    )
+    env = _make_env(env_settings, "test", shared, cache_dir)
     policy = _policy(name, run_dir, env_settings)
     started, episodes = time.perf_counter(), []
     for route in range(len(env.routes)):

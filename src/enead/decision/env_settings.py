@@ -9,6 +9,7 @@ from typing import Any
 from enead.config.schemas import spec
 from enead.decision.reward import RewardSettings
 from enead.perception.tracking import TrackingSettings
+from enead.world.kinematic_ego import LATERAL_MODELS
 from enead.world.scenario import ScenarioSetSettings
 
 BACKENDS = ("sumo", "highway")
@@ -133,7 +134,7 @@ class EnvSettings:
         "(SL2015, the traffic too); `kinematic` = SUMO without it (LC2013, as the scenario "
         "clips run) and the ego moved by SL2015's rule in EneAD, contact from the footprints: "
         "4-8x cheaper SUMO steps (enead.world.kinematic_ego, docs/world.md)",
-        choices=["sublane", "kinematic"],
+        choices=list(LATERAL_MODELS),
     )
     sublane_m: float | None = spec(
         None,

@@ -47,6 +47,7 @@ from enead.world.sim import (
     Neighbours,
 )
 
+LATERAL_MODELS = ("sublane", "kinematic")  # decision.env.lateral_model: SUMO's, or this module's
 _EPS = 1e-9
 
 

@@ -6,11 +6,9 @@ from pathlib import Path
 
 from enead.config.schemas import VehicleEnergyParams
 from enead.world.config import WorldConfig
-from enead.world.kinematic_ego import KinematicEgoSimulation
+from enead.world.kinematic_ego import LATERAL_MODELS, KinematicEgoSimulation
 from enead.world.scenario import ScenarioSpec
 from enead.world.sim import EGO_SIZE_M, EgoState, HighwaySimulation, Neighbours
-
-LATERAL_MODELS = ("sublane", "kinematic")
 
 
 class SumoBackend:
