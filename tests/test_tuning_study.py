@@ -7,14 +7,13 @@ import csv
 import numpy as np
 import pytest
 
-from enead.tuning.study import (
+from enead.tuning.study import main, replay
+from enead.tuning.study_measures import (
     curve_reach,
     draw_noise,
     evaluations_to_tolerance,
     exhaustive_cc,
-    main,
     normalised_cc,
-    replay,
     tolerant_costs,
 )
 from enead.tuning.surrogate import DiscreteSpace

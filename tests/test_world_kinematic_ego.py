@@ -151,9 +151,9 @@ def test_a_side_contact_is_found_when_the_bodies_meet(world, cache, lane_switch)
             (t for types in sim._types.values() for t in types), key=lambda t: t.size_lwh[1]
         )
         assert (EGO_SIZE_M[1] + widest.size_lwh[1]) / 2.0 > world.road.lane_width_m / 2.0
-        sim._add(side_lane, vehicle.getLanePosition(EGO_ID) + widest.size_lwh[0] / 2.0, widest)
+        sim.add(side_lane, vehicle.getLanePosition(EGO_ID) + widest.size_lwh[0] / 2.0, widest)
         sim.step()
-        side = next(v for v, t in sim._vehicles.items() if t is widest)
+        side = next(v for v, t in sim.vehicles.items() if t is widest)
         vehicle.setSpeedMode(side, 0)
         vehicle.setLaneChangeMode(side, 0)
         width = world.road.lane_width_m

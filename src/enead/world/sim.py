@@ -1,9 +1,7 @@
 """One scenario in SUMO (through libsumo, in this process) at 20 Hz.
 
-Traffic is simulated in a window around the ego (``world.window``): vehicles beyond it are
-removed and missing ones inserted at its ends, out of the sensor's sight, so the density
-measured around the ego is the scenario's and stays so over the clip, at a cost that does not
-grow with the road. libsumo holds one simulation per process: this class refuses a second
+Traffic is simulated in a window around the ego, held at the scenario's density
+(enead.world.window). libsumo holds one simulation per process: this class refuses a second
 one, and closes libsumo on every exit path so the next one can start.
 """
 
@@ -12,7 +10,7 @@ from __future__ import annotations
 import logging
 import math
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -23,6 +21,7 @@ from enead.energy.sumo import vtype_xml
 from enead.world.config import VEHICLE_CLASSES, WorldConfig
 from enead.world.network import EDGE_ID, SumoStartError, network_path, preflight
 from enead.world.scenario import ScenarioSpec
+from enead.world.window import TrafficWindow
 
 log = logging.getLogger(__name__)
 
@@ -79,12 +78,6 @@ class _VehicleType:
     min_gap_m: float = EGO_MIN_GAP_M  # SUMO's default, until a driver type sets its own
 
 
-@dataclass
-class _Window:
-    target_per_lane: float
-    measured: list[float] = field(default_factory=list)
-
-
 class HighwaySimulation:
     """A running scenario. Use as a context manager; ``step()`` advances 1/20 s."""
 
@@ -108,15 +101,12 @@ class HighwaySimulation:
         self.rng = np.random.default_rng(scenario.seed)
         self.time_s = 0.0
         self._types: dict[str, list[_VehicleType]] = {}
-        self._vehicles: dict[str, _VehicleType] = {}  # id -> type, of the vehicles we inserted
+        self.vehicles: dict[str, _VehicleType] = {}  # id -> type, of the vehicles we inserted
         self._next_id = 0
-        self.refused_insertions = 0  # vehicles SUMO could not insert safely
-        self._held: set[str] = set()  # vehicles held at the queue speed
         self._lateral_target: float | None = None  # policy mode
         self._steps = 0
         self._control_every = max(1, round(world.window.control_period_s / world.step_s))
-        half = world.window.half_length_m
-        self._window = _Window(scenario.density_veh_per_km_lane * 2.0 * half / 1000.0)
+        self.window = TrafficWindow(world, scenario, EGO_ID)
         self._tmp: tempfile.TemporaryDirectory | None = None
         self.libsumo = None
 
@@ -237,7 +227,7 @@ class HighwaySimulation:
         steps = round(world.warmup_s / world.step_s)
         for _ in range(steps):
             self.step()
-        self._window.measured.clear()  # the clip's density is measured from its first frame
+        self.window.measured.clear()  # the clip's density is measured from its first frame
         self.time_s = 0.0
         if self.ego_control == "policy":
             # SUMO drives the ego safely while traffic settles; from t = 0 the policy alone
@@ -276,25 +266,22 @@ class HighwaySimulation:
                 )
             self._types[name] = types
         self._class_names = list(world.classes)
-        # The queue speed starts at the car-following equilibrium of the scenario's density,
-        # spacing = length + gap + v tau (see _hold_queue).
-        mean = lambda attr: sum(c.share * getattr(c, attr) for c in world.classes.values())  # noqa: E731
-        spacing = 1000.0 / self.scenario.density_veh_per_km_lane
-        headway = float(np.mean(drivers.tau_s))
-        self._queue_speed = max(
-            2.0, (spacing - mean("length_m") - float(np.mean(drivers.min_gap_m))) / headway
+        self.window.start_queue(
+            sum(c.share * c.length_m for c in world.classes.values()),
+            float(np.mean(drivers.min_gap_m)),
+            float(np.mean(drivers.tau_s)),
         )
         shares = np.array([world.classes[n].share for n in self._class_names])
         self._class_shares = shares / shares.sum()
 
-    def _draw_type(self) -> _VehicleType:
+    def draw_type(self) -> _VehicleType:
         name = self._class_names[int(self.rng.choice(len(self._class_names), p=self._class_shares))]
         types = self._types[name]
         return types[int(self.rng.integers(len(types)))]
 
-    def _add(self, lane: int, position_m: float, vehicle_type: _VehicleType | None = None) -> None:
+    def add(self, lane: int, position_m: float, vehicle_type: _VehicleType | None = None) -> None:
         """Insert a vehicle; SUMO picks the fastest speed that is safe there ("max")."""
-        vehicle_type = vehicle_type or self._draw_type()
+        vehicle_type = vehicle_type or self.draw_type()
         vehicle_id = f"v{self._next_id}"
         self._next_id += 1
         self.libsumo.vehicle.add(
@@ -306,7 +293,7 @@ class HighwaySimulation:
             departPos=f"{position_m:.2f}",
             departSpeed="max",
         )
-        self._vehicles[vehicle_id] = vehicle_type
+        self.vehicles[vehicle_id] = vehicle_type
 
     def _populate(self) -> None:
         """Fill the window at the scenario's density, front to back, then insert the ego."""
@@ -315,7 +302,7 @@ class HighwaySimulation:
         half = world.window.half_length_m
         ego_lane = scenario.lanes // 2
         slots = []
-        per_lane = self._window.target_per_lane
+        per_lane = self.window.target_per_lane
         for lane in range(scenario.lanes):
             count = int(round(per_lane)) - (1 if lane == ego_lane else 0)
             # one vehicle per stratum of the window, jittered within it
@@ -337,11 +324,11 @@ class HighwaySimulation:
         )
         # front to back, so that each vehicle is inserted behind its leader at a safe speed
         for position, lane in sorted(slots, reverse=True):
-            self._add(lane, position)
+            self.add(lane, position)
         sumo.simulationStep()
         if EGO_ID not in sumo.vehicle.getIDList():
             raise SumoStartError("SUMO could not insert the ego vehicle")
-        self._drop_pending()
+        self.window.drop_pending(self)
         if self.ego_control == "policy":
             sumo.vehicle.setLaneChangeMode(EGO_ID, 0)  # the ego keeps its lane until driven
 
@@ -371,113 +358,13 @@ class HighwaySimulation:
         )
         self._tc = tc
 
-    # -- the window controller --------------------------------------------------------------
-    def _drop_pending(self) -> None:
-        sumo = self.libsumo
-        pending = sumo.simulation.getPendingVehicles()
-        self.refused_insertions += len(pending)
-        for vehicle_id in pending:
-            sumo.vehicle.remove(vehicle_id)
-            self._vehicles.pop(vehicle_id, None)
-
-    def _maintain_window(self) -> None:
-        """Measure the density around the ego; remove far vehicles; fill the lanes that lack."""
-        sumo, world = self.libsumo, self.world
-        self._drop_pending()
-        half, clearance = world.window.half_length_m, world.window.spawn_clearance_m
-        ego_s = sumo.vehicle.getLanePosition(EGO_ID)
-        lanes = self.scenario.lanes
-        on_lane: list[list[float]] = [[] for _ in range(lanes)]
-        ids, positions = [], []
-        for vehicle_id in sumo.vehicle.getIDList():
-            if vehicle_id == EGO_ID:
-                continue
-            s = sumo.vehicle.getLanePosition(vehicle_id)
-            if abs(s - ego_s) > half:
-                sumo.vehicle.remove(vehicle_id)
-                self._vehicles.pop(vehicle_id, None)
-                self._held.discard(vehicle_id)
-                continue
-            on_lane[sumo.vehicle.getLaneIndex(vehicle_id)].append(s)
-            ids.append(vehicle_id)
-            positions.append(s)
-        count = len(ids) + 1  # the ego is traffic too
-        density = count / (2.0 * half / 1000.0) / lanes
-        self._window.measured.append(density)
-        self._hold_queue(ids, positions, ego_s + half - world.window.queue_zone_m, density)
-        # fill the lanes that lack most, until the window holds the target count
-        target = self._window.target_per_lane
-        ego_lane = sumo.vehicle.getLaneIndex(EGO_ID)
-        lack = np.array([target - len(on_lane[lane]) - (lane == ego_lane) for lane in range(lanes)])
-        for _ in range(int(round(target * lanes - count))):
-            lane = int(np.argmax(lack))
-            vehicle_type = self._draw_type()
-            spot = self._spawn_spot(
-                sorted(on_lane[lane]),
-                ego_s,
-                half,
-                clearance,
-                2.0 * (vehicle_type.size_lwh[0] + 3.0),
-            )
-            lack[lane] -= 1.0
-            if spot is not None:
-                self._add(lane, spot, vehicle_type)
-                on_lane[lane].append(spot)
-
-    def _hold_queue(
-        self, ids: list[str], positions: list[float], front: float, density: float
-    ) -> None:
-        """Stand in for downstream congestion when the window is below its density.
-
-        Above capacity, real traffic is dense because something downstream holds it back.
-        Vehicles in the window's front zone are held at a queue speed that a slow integral
-        controller lowers while the density around the ego is below target and raises again
-        when it is above; at free-flow densities the speed climbs to the limit and nothing
-        is held.
-        """
-        sumo, limit = self.libsumo, self.scenario.speed_limit_mps
-        error = (self.scenario.density_veh_per_km_lane - density) / (
-            self.scenario.density_veh_per_km_lane
-        )
-        self._queue_speed = float(
-            np.clip(self._queue_speed * (1.0 - 0.15 * error), 1.0, 1.2 * limit)
-        )
-        held = self._queue_speed < limit
-        for vehicle_id, s in zip(ids, positions, strict=True):
-            if held and s > front:
-                sumo.vehicle.setMaxSpeed(vehicle_id, self._queue_speed)
-                self._held.add(vehicle_id)
-            elif vehicle_id in self._held:
-                sumo.vehicle.setMaxSpeed(vehicle_id, self._vehicles[vehicle_id].max_speed)
-                self._held.discard(vehicle_id)
-
-    def _spawn_spot(
-        self, positions: list[float], ego_s: float, half: float, clearance: float, min_gap: float
-    ) -> float | None:
-        """The middle of the largest gap in the window, out of the sensor's sight.
-
-        A gap must hold a vehicle with room to spare on both sides; SUMO refuses an unsafe
-        insertion (the vehicle is dropped at the next control period), so at high density
-        vehicles mostly enter where traffic leaves the window.
-        """
-        bounds = [ego_s - half, *positions, ego_s + half]
-        best_gap, best = 0.0, None
-        for s0, s1 in zip(bounds, bounds[1:], strict=False):
-            middle = 0.5 * (s0 + s1)
-            inside = abs(middle - ego_s) <= half and abs(middle - ego_s) >= clearance
-            if inside and s1 - s0 > best_gap:
-                best_gap, best = s1 - s0, middle
-        if best is None or best_gap < min_gap or best < 1.0:
-            return None
-        return best
-
     # -- stepping ---------------------------------------------------------------------------
     def step(self) -> None:
         self.libsumo.simulationStep()
         self._steps += 1
         self.time_s += self.world.step_s
         if self._steps % self._control_every == 0:
-            self._maintain_window()
+            self.window.maintain(self)
 
     def apply_ego_control(
         self,
@@ -519,12 +406,12 @@ class HighwaySimulation:
     @property
     def measured_density(self) -> list[float]:
         """Densities (veh/km/lane) measured around the ego at each control period."""
-        return list(self._window.measured)
+        return list(self.window.measured)
 
     def min_gap_m(self, track: int) -> float:
         """The minGap of vehicle ``track`` (a neighbour's track id): the gap below which
         SUMO's default rule registers a collision when it follows."""
-        return self._vehicles[f"v{track}"].min_gap_m
+        return self.vehicles[f"v{track}"].min_gap_m
 
     def ego_collided(self) -> bool:
         return EGO_ID in self.libsumo.simulation.getCollidingVehiclesIDList()
@@ -582,7 +469,7 @@ class HighwaySimulation:
         """The vehicles within the sensor's range (plus a margin for long vehicles)."""
         tc = self._tc
         results = self.libsumo.vehicle.getContextSubscriptionResults(EGO_ID)
-        ids = [v for v in results if v != EGO_ID and v in self._vehicles]
+        ids = [v for v in results if v != EGO_ID and v in self.vehicles]
         n = len(ids)
         front = np.empty((n, 2))
         angle = np.empty(n)
@@ -597,7 +484,7 @@ class HighwaySimulation:
             angle[i] = values[tc.VAR_ANGLE]
             speed[i] = values[tc.VAR_SPEED]
             lateral[i] = values[tc.VAR_SPEED_LAT]
-            vehicle_type = self._vehicles[vehicle_id]
+            vehicle_type = self.vehicles[vehicle_id]
             track[i] = int(vehicle_id[1:])
             vehicle_class[i] = vehicle_type.vehicle_class
             size[i] = vehicle_type.size_lwh
@@ -605,9 +492,6 @@ class HighwaySimulation:
 
     def battery_energy_wh(self) -> tuple[float, float]:
         """SUMO's own battery totals for the ego: (consumed, regenerated) in Wh."""
-        sumo = self.libsumo
-        consumed = float(sumo.vehicle.getParameter(EGO_ID, "device.battery.totalEnergyConsumed"))
-        regenerated = float(
-            sumo.vehicle.getParameter(EGO_ID, "device.battery.totalEnergyRegenerated")
-        )
-        return consumed, regenerated
+        read = self.libsumo.vehicle.getParameter
+        consumed = float(read(EGO_ID, "device.battery.totalEnergyConsumed"))
+        return consumed, float(read(EGO_ID, "device.battery.totalEnergyRegenerated"))
