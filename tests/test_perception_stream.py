@@ -7,9 +7,10 @@ import pytest
 
 from enead.config import VehicleEnergyParams, compose_groups
 from enead.perception.configuration import Configuration, fill_linear, key_frames
-from enead.perception.emulator import StreamingEmulator, emulate, ground_truth
+from enead.perception.emulator import emulate, ground_truth
 from enead.perception.nds import Boxes, vehicle_metrics
 from enead.perception.stream import PerceptionStream
+from enead.perception.streaming import StreamingEmulator
 from enead.world.clip import record
 from enead.world.scenario import ScenarioSpec
 from enead.world.sim import HighwaySimulation

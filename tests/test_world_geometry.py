@@ -149,3 +149,48 @@ def test_a_one_frame_snapshot_equals_that_frame_of_a_many_frame_clip():
     for name in ("box_center", "box_size_wlh", "box_yaw_rad", "box_velocity", "box_occlusion"):
         np.testing.assert_array_equal(getattr(alone, name), getattr(clip, name)[first], name)
     np.testing.assert_array_equal(alone.box_track, clip.box_track[first])
+
+
+@pytest.mark.parametrize("with_occlusion", [True, False])
+def test_the_one_frame_snapshot_gives_the_clip_assembly_bit_for_bit(with_occlusion):
+    """The closed loop's one-pass snapshot (enead.world.geometry.one_frame_boxes) against the
+    general assembly that records clips (enead.world.clip._assemble) on one frame: every
+    field equal bit for bit, on random neighbours (some beyond the sensor's range, none at
+    all now and then)."""
+    from dataclasses import fields
+
+    from enead.world.clip import _assemble, ego_row, snapshot
+    from enead.world.config import SensorConfig
+    from enead.world.sim import EgoState, Neighbours
+
+    sensor, rng = SensorConfig(), np.random.default_rng(4)
+    kept_total = seen_total = hidden_total = 0
+    for _ in range(300):
+        n = int(rng.integers(0, 30))
+        ego = EgoState(
+            tuple(rng.normal(0, 300, 2)), rng.uniform(-np.pi, np.pi), 22.0, 0.3, 1, 0.1, 400.0
+        )
+        neighbours = Neighbours(
+            rng.permutation(100)[:n].astype(np.int64),
+            rng.integers(0, 3, n).astype(np.int8),
+            np.column_stack(
+                [rng.uniform(4, 12, n), rng.uniform(1.8, 3, n), rng.uniform(1.4, 3.6, n)]
+            ),
+            np.asarray(ego.xy) + rng.uniform(-70, 70, (n, 2)),
+            ego.heading_rad + rng.normal(0, 0.1, n),
+            rng.uniform(0, 30, n),
+            rng.normal(0, 0.3, n),
+        )
+        ours = snapshot(sensor, 1.5, ego, neighbours, with_occlusion=with_occlusion)
+        row = np.asarray([ego_row(1.5, ego)], dtype=np.float64)
+        theirs = _assemble(
+            sensor, row, [neighbours], np.zeros(0), np.zeros(2), with_occlusion=with_occlusion
+        )
+        for field in fields(theirs):
+            a, b = getattr(ours, field.name), getattr(theirs, field.name)
+            assert a.dtype == b.dtype and a.shape == b.shape, field.name
+            np.testing.assert_array_equal(a, b, err_msg=field.name)
+        kept_total, seen_total = kept_total + ours.boxes, seen_total + n
+        hidden_total += int((ours.box_occlusion > 0).sum())
+    # the comparison saw boxes in range, others left out, and (with occlusion) hidden ones
+    assert 1000 < kept_total < seen_total and (hidden_total > 100) == with_occlusion

@@ -25,7 +25,7 @@ from throughput_env import drive_randomly, throughput_env  # this folder (a scri
 
 import enead.decision.env as env_module
 import enead.decision.onboard as onboard
-import enead.perception.emulator as emulator
+import enead.perception.streaming as streaming
 import enead.perception.tracking as tracking
 import enead.world.clip as clip
 import enead.world.kinematic_ego as kinematic_ego
@@ -54,7 +54,7 @@ def main(steps: int = 1000, ground_truth: bool = False, kinematic: bool = False)
         (env_module.DrivingEnv, "step", "env.step (all)"),
         (onboard, "snapshot", "snapshot"),
         (clip, "occlusion", "  occlusion"),
-        (emulator.StreamingEmulator, "step", "streaming emulator"),
+        (streaming.StreamingEmulator, "step", "streaming emulator"),
         (tracking.ObjectTracker, "update", "tracker"),
         (env_module, "surroundings", "slots (perceived and true)"),
         (sim.HighwaySimulation, "step", "SUMO step"),

@@ -30,10 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.signal import lfilter
 
 from enead.config.schemas import spec
-from enead.perception.error_model import continue_states, error_constants, observe_rows
+from enead.perception.error_model import error_constants, observe_rows
 from enead.perception.nds import ATTRIBUTES, VEHICLE_CLASSES, Boxes
 from enead.world.clip import Clip
 from enead.world.config import CONDITIONS
@@ -172,6 +171,10 @@ def ground_truth(clip: Clip) -> Boxes:
 
 def _ar1(rng: np.random.Generator, channels: int, tracks: int, frames: int, rho: float) -> NDArray:
     """``channels`` independent stationary AR(1) N(0, 1) processes on a (track, frame) grid."""
+    # scipy.signal costs about a second to import: only the whole-clip emulation needs it,
+    # not the closed loop nor a run that stops at its config check
+    from scipy.signal import lfilter
+
     noise = rng.standard_normal((channels, tracks, frames))
     if rho <= 0.0:
         return noise
@@ -359,86 +362,3 @@ def _ghosts(
     keep = frame < frames
     ghost, frame, age = ghost[keep], frame[keep], age[keep]
     return _ghost_boxes(rng, ghosts, ghost, frame, age, step_s)
-
-
-class StreamingEmulator:
-    """The same error model, one frame at a time, for closed-loop driving.
-
-    A policy changes the ego's path, so the future ground truth is unknown and the
-    whole-clip :func:`emulate` cannot be used. This keeps each track's AR(1) state (one
-    latent for misses, nine for the errors) from frame to frame, and the live ghost tracks,
-    and emits the detections of each new frame: the recurrence of :func:`_ar1`, step by
-    step. A track that leaves the sensor's range and returns starts a fresh state. The
-    random stream differs from :func:`emulate`'s, the statistics do not (tested).
-    """
-
-    def __init__(
-        self,
-        params: EmulatorParams,
-        condition: str,
-        severity: int,
-        rng: np.random.Generator,
-        step_s: float = 0.05,
-    ) -> None:
-        self.params, self.rng, self.step_s = params, rng, step_s
-        self.effect = params.effect(condition, severity)
-        self._constants = model_constants(params, self.effect)
-        rho_detect, rho_error = _correlations(params, step_s)
-        self._rho = np.array([rho_detect] + [rho_error] * 9)
-        self._tracks = np.zeros(0, dtype=np.int64)  # sorted ids of the last frame's tracks
-        self._state = np.zeros((0, 10))
-        self._ghosts = _ghost_draws(rng, 0, params)
-        self._ghost_age = np.zeros(0, dtype=int)  # frames since birth; alive while < life
-        self._ghost_life = np.zeros(0, dtype=int)
-
-    def step(self, frame: Clip, elapsed: int = 1) -> Boxes:
-        """Detections (frame index 0) of a one-frame clip of ground truth.
-
-        ``elapsed``: frames since the previous call. A configuration that skips frames runs
-        the detector on key frames only; its errors then decorrelate over the whole gap, as
-        they do when key frames are picked from a whole-clip emulation.
-        """
-        if frame.frames != 1:
-            raise ValueError(f"StreamingEmulator.step takes one frame, got {frame.frames}")
-        if elapsed < 1:
-            raise ValueError(f"elapsed = {elapsed}: at least one frame passes between calls")
-        rho = self._rho**elapsed
-        gt = ground_truth(frame)
-        visible = frame.box_occlusion < NO_POINTS_OCCLUSION
-        tracks = frame.box_track[visible].astype(np.int64)
-        state = self.rng.standard_normal((len(tracks), 10))  # a new track starts stationary
-        continue_states(self._tracks, self._state, tracks, state, rho, np.sqrt(1.0 - rho**2))
-        order = np.argsort(tracks)
-        self._tracks, self._state = tracks[order], state[order]
-        draws = _Draws(
-            state[:, 0],
-            state[:, 1:].T,
-            score_noise=self.rng.standard_normal(len(gt)),
-            flip=self.rng.random(len(gt)),
-            wrong=self.rng.random(len(gt)),
-        )
-        occlusion = frame.box_occlusion[visible].astype(float)
-        tp, _ = _observe(gt, occlusion, draws, self.params, self.effect, self._constants)
-        for _ in range(elapsed - 1):  # ghosts are born and die in the skipped frames too
-            self._advance_ghosts()
-        self._advance_ghosts()
-        age = self._ghost_age
-        ghosts = _ghost_boxes(
-            self.rng, self._ghosts, np.arange(len(age)), np.zeros(len(age), int), age, self.step_s
-        )
-        return Boxes.concat([tp, ghosts])
-
-    def _advance_ghosts(self) -> None:
-        """One frame of the ghost tracks: age the live ones, drop the dead, add the born."""
-        fp = self.params.false_positives
-        age = self._ghost_age + 1
-        alive = age < self._ghost_life
-        born = int(self.rng.poisson(fp.rate_per_frame * self.effect[2]))
-        if born == 0 and alive.all():  # the common case: nothing born, nothing died
-            self._ghost_age = age
-            return
-        life = np.maximum(1, np.ceil(self.rng.exponential(fp.lifetime_s / self.step_s, born)))
-        new = _ghost_draws(self.rng, born, self.params)
-        self._ghosts = {k: np.concatenate([v[alive], new[k]]) for k, v in self._ghosts.items()}
-        self._ghost_age = np.concatenate([age[alive], np.zeros(born, dtype=int)])
-        self._ghost_life = np.concatenate([self._ghost_life[alive], life.astype(int)])

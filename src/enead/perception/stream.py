@@ -3,7 +3,7 @@
 The configuration evaluator (enead.perception.configuration) scores a configuration on
 recorded clips; a driving policy needs the same perception while it changes the ego's path.
 :class:`PerceptionStream` runs the configuration's detector emulator on key frames (every
-``skip + 1``-th frame, :class:`~enead.perception.emulator.StreamingEmulator`) and fills the
+``skip + 1``-th frame, :class:`~enead.perception.streaming.StreamingEmulator`) and fills the
 frames between with the configured interpolation, using the evaluator's own filling
 functions (``fill_linear``, ``Predictor.fill``) on a window of the frames seen so far. Only
 the past is used: a skipped frame takes the last key frame's detections forward. Every
@@ -20,8 +20,8 @@ import numpy as np
 from enead.config.schemas import DeviceProfile
 from enead.energy.perception import fp32_equivalent_flops
 from enead.perception.configuration import Configuration, fill_linear
-from enead.perception.emulator import StreamingEmulator
 from enead.perception.nds import Boxes
+from enead.perception.streaming import StreamingEmulator
 from enead.perception.zoo import PerceptionConfig
 from enead.world.clip import Clip
 

@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 
 from enead.utils.run import atomic_target
 from enead.world.config import SensorConfig
-from enead.world.geometry import occlusion, to_ego_frame
+from enead.world.geometry import occlusion, one_frame_boxes, to_ego_frame
 from enead.world.sim import EgoState, HighwaySimulation, Neighbours
 
 FORMAT_VERSION = 1
@@ -165,13 +165,40 @@ def snapshot(
     the costly part) is only needed where a detector emulator runs; without it,
     ``box_occlusion`` is 0.
     """
-    return _assemble(
-        sensor,
-        np.asarray([ego_row(time_s, ego)], dtype=np.float64),
-        [neighbours],
-        np.zeros(0),
-        np.zeros(2),
-        with_occlusion=with_occlusion,
+    row = np.asarray([ego_row(time_s, ego)], dtype=np.float64)
+    kept, centre, size_wlh, yaw, velocity, distance, hidden = one_frame_boxes(
+        row[0, 1:3],
+        float(row[0, 3]),
+        np.ascontiguousarray(neighbours.front_xy, dtype=np.float64).reshape(-1, 2),
+        np.ascontiguousarray(neighbours.heading_rad, dtype=np.float64),
+        np.ascontiguousarray(neighbours.size_lwh, dtype=np.float64).reshape(-1, 3),
+        np.ascontiguousarray(neighbours.speed_mps, dtype=np.float64),
+        np.ascontiguousarray(neighbours.lateral_speed_mps, dtype=np.float64),
+        float(sensor.range_m),
+        int(sensor.occlusion_rays),
+        float(sensor.height_m),
+        bool(with_occlusion),
+    )
+    return Clip(
+        time_s=row[:, 0],
+        ego_xy=row[:, 1:3],
+        ego_heading_rad=row[:, 3],
+        ego_speed_mps=row[:, 4],
+        ego_accel_mps2=row[:, 5],
+        ego_lane=row[:, 6].astype(np.int8),
+        ego_lateral_offset_m=row[:, 7],
+        ego_road_position_m=row[:, 8],
+        frame_box_start=np.array([0, len(kept)], dtype=np.int64),
+        box_center=centre,
+        box_size_wlh=size_wlh,
+        box_yaw_rad=yaw,
+        box_velocity=velocity,
+        box_class=np.asarray(neighbours.vehicle_class)[kept],
+        box_track=np.asarray(neighbours.track)[kept],
+        box_distance_m=distance,
+        box_occlusion=hidden,
+        density_measured=np.zeros(0, dtype=np.float32),
+        ego_battery_wh=np.zeros(2),
     )
 
 

@@ -239,3 +239,59 @@ def _half_extent(yaw, length, width, ax, ay):
     """Half the extent of a length x width rectangle turned by ``yaw`` along axis (ax, ay)."""
     c, s = math.cos(yaw), math.sin(yaw)
     return 0.5 * length * abs(c * ax + s * ay) + 0.5 * width * abs(-s * ax + c * ay)
+
+
+@numba.njit(cache=True)
+def one_frame_boxes(
+    ego_xy,
+    ego_heading,
+    front_xy,
+    heading,
+    size_lwh,
+    speed,
+    lateral_speed,
+    range_m,
+    rays,
+    sensor_height_m,
+    with_occlusion,
+):
+    """The closed loop's snapshot of one frame in one pass: the neighbours within ``range_m``
+    as a clip's box arrays (float32, as a recorded clip stores them). Returns (kept rows,
+    centre (n, 3), size (w, l, h), yaw, velocity, distance, hidden share); the same numbers
+    as the clip's general assembly (to_ego_frame, the range filter, occlusion), which it
+    replaces where a frame comes alone (tested equal)."""
+    n = len(heading)
+    frame_xy = np.empty((n, 2))
+    frame_xy[:, 0], frame_xy[:, 1] = ego_xy[0], ego_xy[1]
+    centre, yaw, velocity = _to_ego_frame(
+        frame_xy,
+        np.full(n, ego_heading),
+        front_xy,
+        heading,
+        np.ascontiguousarray(size_lwh[:, 0]),
+        speed,
+        lateral_speed,
+    )
+    distance = np.sqrt(centre[:, 0] * centre[:, 0] + centre[:, 1] * centre[:, 1])
+    kept = np.flatnonzero(distance <= range_m)
+    m = len(kept)
+    box_centre, box_size = np.empty((m, 3), np.float32), np.empty((m, 3), np.float32)
+    box_yaw, box_velocity = np.empty(m, np.float32), np.empty((m, 2), np.float32)
+    box_distance = np.empty(m, np.float32)
+    kept_centre, kept_yaw = np.empty((m, 2)), np.empty(m)
+    kept_size = np.empty((m, 3))
+    for row in range(m):
+        i = kept[row]
+        kept_centre[row], kept_yaw[row], kept_size[row] = centre[i], yaw[i], size_lwh[i]
+        box_centre[row, 0], box_centre[row, 1] = centre[i, 0], centre[i, 1]
+        box_centre[row, 2] = size_lwh[i, 2] / 2.0
+        box_size[row, 0], box_size[row, 1] = size_lwh[i, 1], size_lwh[i, 0]
+        box_size[row, 2] = size_lwh[i, 2]
+        box_yaw[row], box_distance[row] = yaw[i], distance[i]
+        box_velocity[row, 0], box_velocity[row, 1] = velocity[i, 0], velocity[i, 1]
+    hidden = np.zeros(m, np.float32)
+    if with_occlusion and m:
+        share = _occlusion_one_frame(kept_centre, kept_yaw, kept_size, sensor_height_m, rays)
+        for row in range(m):
+            hidden[row] = share[row]
+    return kept, box_centre, box_size, box_yaw, box_velocity, box_distance, hidden
