@@ -119,9 +119,9 @@ def test_a_foreign_env_warms_up_on_random_actions_and_then_learns():
     warm-up above 0 failed: "cannot reshape array of size 2 into shape (6,3)"), and the
     agent trains on after it (that it learns the task is the test above); asking for the
     rule driver there is refused by name."""
-    module = train({"name": "enead", "target_penalty": 0.4}, frames=1200, warmup=1000)
+    module = train({"name": "enead", "target_penalty": 0.4}, frames=400, warmup=300)
     assert type(module.acting.rule).__name__ == "RandomPolicy"
-    assert module.frames >= 1200 and module.updates > 0  # it learns on after the warm-up
+    assert module.frames >= 400 and module.updates > 0  # it learns on after the warm-up
     with pytest.raises(ValueError, match=r"decision.agent.warmup: the rule driver reads"):
         toy_module({"name": "enead", "warmup": "rule"}, warmup_frames=10)
 

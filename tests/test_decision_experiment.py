@@ -8,6 +8,7 @@ import re
 import pytest
 
 from .conftest import run_cli
+from .metrics_doc import undocumented
 
 pytestmark = pytest.mark.sumo
 
@@ -29,6 +30,8 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     assert first.returncode == 0, first.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["emulated"] is True and metrics["agent"] == "enead"
+    assert metrics["smoke"] is True and metrics["experiment"]
+    assert not undocumented(metrics, "decision"), "written but not in docs/metrics.md"
     for scope in [metrics["test"]["overall"], *metrics["test"]["bands"].values()]:
         assert {"ttc_r", "vel", "ac", "dec", "collisions", "ene_d", "ene_p"} <= set(scope)
     assert len(metrics["episodes"]) == metrics["test"]["overall"]["episodes"]

@@ -16,9 +16,15 @@ from .metrics_doc import undocumented
 # dictionary): test_reproduce runs them with those; here they must name what is missing
 NEEDS_INPUTS = {"end_to_end"}
 RECIPES_NEEDING_INPUTS = {"end_to_end", "accuracy_requirements"}
+# experiments whose own test file runs this very command and checks its metrics against
+# docs/metrics.md (test_classifier_experiment's smoke_run, test_decision_experiment's first
+# run): running them here again cost the suite about 75 s
+RUN_BY_THEIR_OWN_TESTS = {"classifier", "decision"}
 
 
-@pytest.mark.parametrize("name", sorted(set(available_experiments()) - NEEDS_INPUTS))
+@pytest.mark.parametrize(
+    "name", sorted(set(available_experiments()) - NEEDS_INPUTS - RUN_BY_THEIR_OWN_TESTS)
+)
 def test_experiment_runs_at_ci_size(tmp_path, name):
     done = run_cli(
         "-m",

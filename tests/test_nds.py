@@ -186,7 +186,12 @@ def _decisive(rng, draw, wanted: int, batch: int = 50_000):
         found += [tuple(r[i] for r in rows) for i in np.flatnonzero(split)]
         if len(found) >= wanted:
             return found[:wanted]
-    raise AssertionError("no decisive case drawn")
+    if not found:  # the two formulas round alike on this CPU's BLAS (an AMD EPYC's does)
+        pytest.skip(
+            f"np.linalg.norm and sqrt(dx*dx + dy*dy) agreed on all {20 * batch} draws here: "
+            "no case on this CPU tells the two formulas apart"
+        )
+    raise AssertionError(f"{len(found)} decisive cases drawn, {wanted} wanted")
 
 
 def _on_threshold(threshold):
