@@ -16,6 +16,9 @@ from .metrics_doc import undocumented
 # dictionary): test_reproduce runs them with those; here they must name what is missing
 NEEDS_INPUTS = {"end_to_end"}
 RECIPES_NEEDING_INPUTS = {"end_to_end", "accuracy_requirements"}
+# recipes that test_reproduce's whole pipeline runs at CI size as a stage (decision_policies:
+# its decision stage) and checks job by job
+RECIPES_RUN_BY_REPRODUCE = {"decision_policies"}
 # experiments whose own test file runs this very command and checks its metrics against
 # docs/metrics.md (test_classifier_experiment's smoke_run, test_decision_experiment's first
 # run): running them here again cost the suite about 75 s
@@ -52,7 +55,7 @@ SLOW_RECIPES = {"decision_agents", "decision_ablation", "gym_agents"}
     [
         pytest.param(n, marks=pytest.mark.slow) if n in SLOW_RECIPES else n
         for n in available_sweeps()
-        if n not in RECIPES_NEEDING_INPUTS
+        if n not in RECIPES_NEEDING_INPUTS | RECIPES_RUN_BY_REPRODUCE
     ],
 )
 def test_sweep_recipe_runs_at_ci_size(tmp_path, name):
