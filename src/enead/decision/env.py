@@ -70,6 +70,7 @@ from enead.decision.reward import new_lane_traffic, reward_terms, total
 from enead.decision.route_plan import RoutePlan
 from enead.perception.configuration import Configuration
 from enead.perception.nds import Boxes
+from enead.utils.scalar import clamp
 from enead.world.scenario import ScenarioSpec
 from enead.world.sim import EGO_MIN_GAP_M
 
@@ -368,8 +369,8 @@ class DrivingEnv(gym.Env):
         executed = params.copy()
         steering = (lateral - target_lane * self.lane_width_m) / max(settings.steer_offset_m, 1e-6)
         executed[choice] = [
-            np.clip(steering, -1, 1),
-            np.clip(accel_executed / settings.accel_scale_mps2, -1, 1),
+            clamp(steering, -1, 1),
+            clamp(accel_executed / settings.accel_scale_mps2, -1, 1),
         ]
         return executed, lateral, accel_executed
 

@@ -129,11 +129,13 @@ def observation_vector(
         float(lane > 0),
         speed_limit_mps / SPEED_LIMIT_SCALE_MPS,
     ]
-    gap = np.clip(slots.gap_m / range_m, -1.0, 1.0)
+    # np.minimum(np.maximum(...)): np.clip's numbers without its Python-level dispatch
+    gap = np.minimum(np.maximum(slots.gap_m / range_m, -1.0), 1.0)
     vehicles = np.column_stack(
         [gap, slots.relative_speed_mps / RELATIVE_SPEED_SCALE_MPS, slots.lateral_m / lane_width_m]
     )
-    return np.clip(np.concatenate([ego, vehicles.ravel()]), -5.0, 5.0).astype(np.float32)
+    values = np.concatenate([ego, vehicles.ravel()])
+    return np.minimum(np.maximum(values, -5.0), 5.0).astype(np.float32)
 
 
 def front_ttc_s(

@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from enead.energy.driving import J_PER_WH, turning_energy_j
+from enead.utils.scalar import clamp
 from enead.world.config import VEHICLE_CLASSES
 from enead.world.geometry import first_contact
 from enead.world.network import EDGE_ID
@@ -126,7 +127,7 @@ class KinematicEgoSimulation(HighwaySimulation):
         )
         target = self._lateral_target if lateral_target_m is None else float(lateral_target_m)
         road = (self.scenario.lanes - 1) * self.lane_width_m
-        self._lateral_target = float(np.clip(target + lateral_speed_mps * dt, 0.0, road))
+        self._lateral_target = float(clamp(target + lateral_speed_mps * dt, 0.0, road))
 
     def step(self) -> None:
         if self._driving:

@@ -18,6 +18,7 @@ import numpy as np
 
 from enead.config.schemas import VehicleEnergyParams
 from enead.energy.sumo import vtype_xml
+from enead.utils.scalar import clamp, heading_rad
 from enead.world.config import VEHICLE_CLASSES, WorldConfig
 from enead.world.network import EDGE_ID, SumoStartError, network_path, preflight
 from enead.world.scenario import ScenarioSpec
@@ -393,13 +394,8 @@ class HighwaySimulation:
             self._lateral_target = float(lateral_target_m)
         elif self._lateral_target is None:
             self._lateral_target = current
-        self._lateral_target = float(
-            np.clip(
-                self._lateral_target + lateral_speed_mps * dt,
-                0.0,
-                (self.scenario.lanes - 1) * width,
-            )
-        )
+        moved_m = self._lateral_target + lateral_speed_mps * dt
+        self._lateral_target = float(clamp(moved_m, 0.0, (self.scenario.lanes - 1) * width))
         if abs(self._lateral_target - current) > 1e-3:
             sumo.vehicle.changeSublane(EGO_ID, self._lateral_target - current)
 
@@ -449,7 +445,7 @@ class HighwaySimulation:
     def ego_state(self) -> EgoState:
         tc = self._tc
         values = self.libsumo.vehicle.getSubscriptionResults(EGO_ID)
-        heading = float(_heading(values[tc.VAR_ANGLE]))
+        heading = heading_rad(values[tc.VAR_ANGLE])
         front = values[tc.VAR_POSITION]
         half_length = EGO_SIZE_M[0] / 2.0
         return EgoState(
