@@ -219,3 +219,52 @@ def test_a_requirement_none_meets_gets_the_paper_fallback_or_the_most_accurate()
     assert accurate == {0.55: 2, 0.7: 2}  # the default: the best NDS (0.66), the cheaper
     with pytest.raises(TuningError, match="allowed: \\['highest_cost', 'most_accurate'\\]"):
         dictionary_answers(observations, objectives, [0.7], 3, "cheapest")
+
+
+def test_a_known_cost_is_used_exactly_and_only_quality_is_modelled():
+    """Instance.known_cost: the cost column of predict() is every configuration's own cost,
+    normalised as observations are, with no spread; the quality column is the forest's as
+    without it. A cost vector of the wrong length or with a NaN is refused by name."""
+    configurations = SPACE.configurations()
+    cost = np.array([evaluate(c)["flops"] for c in configurations])
+    known, _ = instance(known_cost=cost)
+    modelled, _ = instance()
+    for tuner in (known, modelled):  # the same evaluations for both
+        for index in [*tuner.anchors, 2, 7, 9, 14]:
+            tuner.tell(index, evaluate(configurations[index]))
+    mean, std = known.predict()
+    normalised = np.array([known.normalise(evaluate(c))[0] for c in configurations])
+    np.testing.assert_array_equal(mean[:, 0], normalised)
+    assert not std[:, 0].any()
+    modelled_mean, modelled_std = modelled.predict()
+    np.testing.assert_array_equal(mean[:, 1], modelled_mean[:, 1])
+    np.testing.assert_array_equal(std[:, 1], modelled_std[:, 1])
+    assert np.abs(modelled_mean[:, 0] - normalised).max() > 0.01  # the forest's cost is not
+    for bad in (cost[:-1], np.where(np.arange(len(cost)) == 3, np.nan, cost)):
+        with pytest.raises(TuningError, match="known_cost"):
+            instance(known_cost=bad)
+
+
+def test_ehvi_over_a_known_cost_is_the_expected_improvement_of_quality_alone():
+    """With the cost known, EHVI is a one-dimensional expectation over the quality: checked
+    against brute force (the hypervolume improvement of the point at each quality, averaged
+    by Gauss-Hermite quadrature of the Gaussian), independent of the strip formula."""
+    from enead.tuning.ehvi import ehvi, hypervolume
+
+    front, reference = np.array([[0.1, 0.8], [0.3, 0.5], [0.6, 0.2]]), np.array([1.0, 1.0])
+    base = hypervolume(front, reference)
+    nodes, weights = np.polynomial.hermite_e.hermegauss(200)
+    rng = np.random.default_rng(3)
+    for cost, quality, spread in zip(
+        rng.uniform(-0.1, 1.1, 40),
+        rng.uniform(-0.2, 1.2, 40),
+        rng.uniform(0.02, 0.4, 40),
+        strict=True,
+    ):
+        got = ehvi([[cost, quality]], [[0.0, spread]], front, reference)[0]
+        improvement = [
+            hypervolume(np.vstack([front, [cost, quality + spread * z]]), reference) - base
+            for z in nodes
+        ]
+        want = float(np.dot(weights, improvement) / np.sqrt(2 * np.pi))
+        assert got == pytest.approx(want, abs=2e-4)

@@ -106,6 +106,9 @@ class Instance:
     # how well each ranks this instance's observations (rank_weighted_prior); overrides prior.
     sources: list[NDArray] | None = None
     meta_uncertainty: str = "residual"  # or "own_data": see the module docstring
+    # the cost objective's value of every configuration where it is known before evaluation
+    # (raw units, (N,)): used exactly, with no spread, instead of a forest's prediction
+    known_cost: NDArray | None = None
     history: list[Observation] = field(default_factory=list)
     failed: set[int] = field(default_factory=set)  # evaluations that failed: never re-asked
 
@@ -131,6 +134,13 @@ class Instance:
             )
         if self.prior is not None and np.shape(self.prior) != (size, 2):
             raise TuningError(f"prior has shape {np.shape(self.prior)}, expected ({size}, 2)")
+        if self.known_cost is not None:
+            self.known_cost = np.asarray(self.known_cost, dtype=float)
+            if self.known_cost.shape != (size,) or not np.all(np.isfinite(self.known_cost)):
+                raise TuningError(
+                    f"known_cost: one finite cost per configuration ({size}), got shape "
+                    f"{self.known_cost.shape}"
+                )
 
     # -- bookkeeping -------------------------------------------------------------------------
     @property
@@ -175,16 +185,24 @@ class Instance:
 
     def normalise(self, values: dict[str, float]) -> NDArray:
         """Minimisation coordinates of raw objective values (anchors must be evaluated)."""
+        anchors = self._anchors_evaluated()
+        return np.array([self._coordinate(name, values[name], anchors) for name in self.objectives])
+
+    def normalise_cost(self, cost: NDArray) -> NDArray:
+        """Raw costs (any shape) as the minimisation coordinate normalise() gives the cost."""
+        return self._coordinate(next(iter(self.objectives)), cost, self._anchors_evaluated())
+
+    def _anchors_evaluated(self) -> tuple[dict[str, float], dict[str, float]]:
         anchors = self._anchor_values()
         if anchors is None:
             raise TuningError("normalisation needs both anchors evaluated")
+        return anchors
+
+    def _coordinate(self, name: str, value, anchors) -> NDArray:
         low, high = anchors
-        coordinates = []
-        for name, direction in self.objectives.items():
-            span = high[name] - low[name]
-            n = (values[name] - low[name]) / (span if span != 0 else 1.0)
-            coordinates.append(n if direction == "minimize" else 1.0 - n)
-        return np.array(coordinates)
+        span = high[name] - low[name]
+        n = (value - low[name]) / (span if span != 0 else 1.0)
+        return n if self.objectives[name] == "minimize" else 1.0 - n
 
     def observed(self) -> tuple[NDArray, NDArray]:
         indices = np.array([o.index for o in self.history], dtype=int)
@@ -204,6 +222,11 @@ class Instance:
         base = prior[indices] if prior is not None else 0.0
         means, stds = [], []
         for column in range(2):
+            if column == 0 and self.known_cost is not None:
+                cost = self.normalise_cost(self.known_cost)
+                means.append(cost)
+                stds.append(np.zeros_like(cost))  # known: EHVI integrates over quality alone
+                continue
             forest = Forest(self.seed).fit(self.features[indices], (points - base)[:, column])
             mean, variance = forest.predict(self.features)
             if prior is not None:

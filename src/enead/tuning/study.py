@@ -142,9 +142,11 @@ def replay(
     prior: np.ndarray | None = None,
     sources: list[np.ndarray] | None = None,
     meta_uncertainty: str = "residual",
+    known_cost: bool = False,
 ) -> Instance:
     """One instance tuned against the table by ``method`` for ``budget`` evaluations (with
-    the meta prior ``prior``, or the rank-weighted ``sources``)."""
+    the meta prior ``prior``, or the rank-weighted ``sources``); ``known_cost``: the table's
+    cost column given to the instance as known (Instance.known_cost), not modelled."""
     tuner = Instance(
         space,
         OBJECTIVES,
@@ -153,6 +155,7 @@ def replay(
         prior=prior,
         sources=sources or None,
         meta_uncertainty=meta_uncertainty,
+        known_cost=values[:, 0] if known_cost else None,
     )
     rng = np.random.default_rng(seed)
     order = [int(i) for i in rng.permutation(len(values))]
