@@ -10,8 +10,9 @@ forest (the paper's form, the sweeper's default) and once with it given as known
 (``Instance.known_cost``: used exactly, EHVI integrates over the NDS alone), and random
 search beside them. Printed per method: the median evaluations until the dictionary equals
 the exhaustive one (a run that never gets there within the budget counts as budget + 1) and
-how many runs got there; then known minus modelled, paired by (level, seed), with its 95 %
-bootstrap interval of the mean and its verdict. Every number is emulated.
+how many runs got there; then known minus modelled and known minus random, paired by
+(level, seed), each with its 95 % bootstrap interval of the mean and its verdict. Every
+number is emulated.
 """
 
 from __future__ import annotations
@@ -68,15 +69,25 @@ def main() -> None:
         counts = np.array(list(runs.values()))
         reached = f"{int((counts <= budget).sum())}/{len(counts)} reached"
         print(f"{name:20s} median {np.median(counts):5.1f} evaluations ({reached})")
-    keys = sorted(results["bo, cost known"])
-    difference = [results["bo, cost known"][k] - results["bo, cost modelled"][k] for k in keys]
+    for other in ("bo, cost modelled", "random"):
+        print(paired("bo, cost known", other, results))
+
+
+def paired(name: str, other: str, results: dict[str, dict]) -> str:
+    """``name`` minus ``other``, paired by (level, seed): the mean, its 95 % interval and
+    what it says."""
+    keys = sorted(results[name])
+    difference = [results[name][k] - results[other][k] for k in keys]
     interval = mean_ci95(difference, random_state=0, method="BCa", resamples=10_000)
-    mean = float(np.mean(difference))
     if interval is None or interval[0] <= 0.0 <= interval[1]:
         verdict = "not distinguishable"
     else:
         verdict = "fewer" if interval[1] < 0 else "more"
-    print(f"known minus modelled: mean {mean:+.1f} evaluations, 95 % CI {interval}: {verdict}")
+    shown = "none" if interval is None else f"[{interval[0]:+.1f}, {interval[1]:+.1f}]"
+    return (
+        f"{name} minus {other}: mean {float(np.mean(difference)):+.1f} evaluations, "
+        f"95 % CI {shown}: {verdict}"
+    )
 
 
 if __name__ == "__main__":
