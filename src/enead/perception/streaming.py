@@ -199,18 +199,32 @@ def emulate_frame(
     )
     for _ in range(elapsed):  # ghosts are born and die in the skipped frames too
         ghost_floats, ghost_ints = _advance_ghosts(rng, ghost_floats, ghost_ints, ghost_constants)
-    kept = np.flatnonzero(detected)
+    ghost_noise = rng.standard_normal(len(ghost_ints))
+    detections = _detections(
+        np.flatnonzero(detected),
+        (tp_translation, tp_size, tp_yaw, tp_velocity, class_id, tp_attribute, tp_score),
+        ghost_floats,
+        ghost_ints,
+        ghost_noise,
+        ghost_constants[4],
+    )
+    return (tracks[order], state[order], ghost_floats, ghost_ints, *detections)
+
+
+@numba.njit(cache=True)
+def _detections(kept, tracked, ghost_floats, ghost_ints, ghost_noise, step_s):
+    """The frame's detections: the detected rows of the tracks' boxes (``tracked``:
+    translation, size, yaw, velocity, class, attribute, score), then the live ghosts'."""
+    translation, size, yaw, velocity, class_id, attribute, score = tracked
     m = len(ghost_ints)
     total = len(kept) + m
     out_translation, out_size = np.empty((total, 3)), np.empty((total, 3))
     out_yaw, out_velocity, out_score = np.empty(total), np.empty((total, 2)), np.empty(total)
     out_class, out_attribute = np.empty(total, np.int64), np.empty(total, np.int64)
     for row, i in enumerate(kept):
-        out_translation[row], out_size[row] = tp_translation[i], tp_size[i]
-        out_yaw[row], out_velocity[row], out_score[row] = tp_yaw[i], tp_velocity[i], tp_score[i]
-        out_class[row], out_attribute[row] = class_id[i], tp_attribute[i]
-    ghost_noise = rng.standard_normal(m)
-    step_s = ghost_constants[4]
+        out_translation[row], out_size[row] = translation[i], size[i]
+        out_yaw[row], out_velocity[row], out_score[row] = yaw[i], velocity[i], score[i]
+        out_class[row], out_attribute[row] = class_id[i], attribute[i]
     for g in range(m):
         row = len(kept) + g
         values, age = ghost_floats[g], ghost_ints[g, 2]
@@ -222,19 +236,7 @@ def emulate_frame(
         out_yaw[row] = values[5]
         out_class[row], out_attribute[row] = ghost_ints[g, 0], ghost_ints[g, 1]
         out_score[row] = 1.0 / (1.0 + math.exp(-(values[8] + 0.2 * ghost_noise[g])))
-    return (
-        tracks[order],
-        state[order],
-        ghost_floats,
-        ghost_ints,
-        out_translation,
-        out_size,
-        out_yaw,
-        out_velocity,
-        out_class,
-        out_attribute,
-        out_score,
-    )
+    return out_translation, out_size, out_yaw, out_velocity, out_class, out_attribute, out_score
 
 
 @numba.njit(cache=True)
