@@ -16,11 +16,11 @@ from enead.decision.observation import SLOT_AHEAD, SLOT_LANE, SLOTS, Surrounding
 from enead.perception.emulator import (
     NO_POINTS_OCCLUSION,
     EmulatorParams,
-    _correlations,
     _Draws,
     _ghost_boxes,
     _ghost_draws,
     _observe,
+    ar1_coefficients,
     ground_truth,
     model_constants,
 )
@@ -407,7 +407,7 @@ class StreamingEmulator:
         self.params, self.rng, self.step_s = params, rng, step_s
         self.effect = params.effect(condition, severity)
         self._constants = model_constants(params, self.effect)
-        rho_detect, rho_error = _correlations(params, step_s)
+        rho_detect, rho_error = ar1_coefficients(params, step_s)
         self._rho = np.array([rho_detect] + [rho_error] * 9)
         self._tracks = np.zeros(0, dtype=np.int64)  # sorted ids of the last frame's tracks
         self._state = np.zeros((0, 10))

@@ -5,7 +5,8 @@
 Wraps the env's per-frame pieces with timers (no profiler, so no profiler overhead) and
 prints milliseconds per decision step (two 20 Hz frames), BEVFusion-e on every frame at
 medium density under a random policy, as the throughput benchmark drives it. Nested pieces
-are included in their parents (``_occlusion`` inside ``snapshot``). ``--ground-truth``
+are included in their parents (the compiled one-frame pass, occlusion included, inside
+``snapshot``). ``--ground-truth``
 drives the same env with perception switched to ground truth: what is left is the floor
 that no perception work can lower (SUMO, its reads and the env's own bookkeeping).
 ``--kinematic`` drives it with ``lateral_model=kinematic`` (SUMO without its sublane model;
@@ -53,7 +54,7 @@ def main(steps: int = 1000, ground_truth: bool = False, kinematic: bool = False)
     for owner, name, label in (
         (env_module.DrivingEnv, "step", "env.step (all)"),
         (onboard, "snapshot", "snapshot"),
-        (clip, "occlusion", "  occlusion"),
+        (clip, "one_frame_boxes", "  one-frame pass (occlusion in it)"),
         (streaming.StreamingEmulator, "step", "streaming emulator"),
         (tracking.ObjectTracker, "update", "tracker"),
         (env_module, "surroundings", "slots (perceived and true)"),

@@ -11,7 +11,8 @@ fixed control sequence, then starts SUMO anew, loads the state and drives the sa
 It prints the first step where the ego and where the traffic (the neighbours, sorted by
 track) differ. The vehicle types' car-following values are replayed from the saved
 simulation after the load (SUMO writes sigma and tau with two decimals whatever the
-precision); ``--no-replay`` leaves them as the state file has them.
+precision); ``--no-replay`` leaves them as the state file has them. It also prints what a
+start costs with the warm-up, without it, and what ``loadState`` takes.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import copy
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -62,8 +64,12 @@ def main(steps: int = 400, replay: bool = True) -> None:
     world, energy, cache = groups["world"], groups["energy"], tempfile.mkdtemp()
     scenario = ScenarioSpec(0, 123, 3, 30.0, 35.0, "clear", 0, 40.0)
     state_file = str(Path(cache) / "warm.xml")
+    with _Saving(world, scenario, energy, cache, ego_control="policy"):
+        pass  # the first start builds the network and checks SUMO: not counted
     sim = _Saving(world, scenario, energy, cache, ego_control="policy")
+    started = time.perf_counter()
     sim.start()
+    warm_start_s = time.perf_counter() - started
     sim.libsumo.simulation.saveState(state_file)
     types = sim.libsumo.vehicletype
     values = {t: {v: getattr(types, "get" + v)(t) for v in TYPE_VALUES} for t in types.getIDList()}
@@ -75,9 +81,13 @@ def main(steps: int = 400, replay: bool = True) -> None:
 
     loaded = _Saving(world, scenario, energy, cache, ego_control="policy")
     loaded._setup = lambda: None  # start SUMO only: the state replaces the warm-up
+    started = time.perf_counter()
     loaded.start()
+    bare_start_s = time.perf_counter() - started
     sumo = loaded.libsumo
+    started = time.perf_counter()
     sumo.simulation.loadState(state_file)
+    load_s = time.perf_counter() - started
     loaded.__dict__.update(copy.deepcopy(python_state))
     for type_id, settings in values.items() if replay else ():
         for name, value in settings.items():
@@ -87,6 +97,10 @@ def main(steps: int = 400, replay: bool = True) -> None:
     loaded._subscribe()
     restored = drive(loaded, steps)
     loaded.close()
+    print(
+        f"start with the warm-up {warm_start_s:.3f} s, without it {bare_start_s:.3f} s; "
+        f"loadState {load_s:.3f} s"
+    )
     print(f"{steps} steps; types replayed: {replay}")
     print(f"first difference, ego:    {first_difference(warmed[0], restored[0])}")
     print(f"first difference, traffic: {first_difference(warmed[1], restored[1])}")

@@ -206,7 +206,7 @@ def emulate(
     effect = params.effect(condition, severity)
     tracks, track_row = np.unique(clip.box_track[visible], return_inverse=True)
     n_tracks, frames = len(tracks), clip.frames
-    rho_detect, rho_error = _correlations(params, step_s)
+    rho_detect, rho_error = ar1_coefficients(params, step_s)
     detect_latent = _ar1(rng, 1, n_tracks, frames, rho_detect)[0, track_row, gt.frame]
     # channels: 0-1 centre, 2-4 size, 5 unused (kept so the random streams, and with them
     # the fitted parameters' check figures, stay as fitted), 6 yaw, 7-8 velocity
@@ -224,7 +224,7 @@ def emulate(
     return (detections, detected) if return_detected else detections
 
 
-def _correlations(params: EmulatorParams, step_s: float) -> tuple[float, float]:
+def ar1_coefficients(params: EmulatorParams, step_s: float) -> tuple[float, float]:
     """AR(1) coefficients per frame of the misses and of the continuous errors."""
     return (
         float(np.exp(-step_s / params.detection.correlation_s)),

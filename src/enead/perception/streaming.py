@@ -32,7 +32,7 @@ from enead.perception.emulator import (
     NO_POINTS_OCCLUSION,
     STOPPED,
     EmulatorParams,
-    _correlations,
+    ar1_coefficients,
     model_constants,
 )
 from enead.perception.error_model import continue_states, observe_rows
@@ -59,7 +59,7 @@ class StreamingEmulator:
         self.params, self.rng, self.step_s = params, rng, step_s
         self.effect = params.effect(condition, severity)
         self._class_logit, self._constants = model_constants(params, self.effect)
-        rho_detect, rho_error = _correlations(params, step_s)
+        rho_detect, rho_error = ar1_coefficients(params, step_s)
         self._rho = np.array([rho_detect] + [rho_error] * 9)
         fp, scores = params.false_positives, params.scores
         self._ghost_constants = np.array(

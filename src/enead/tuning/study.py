@@ -22,38 +22,32 @@ Every figure is emulated.
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import json
 import logging
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from enead.tuning.baselines import PROPOSERS
 from enead.tuning.engine import Instance, meta_prior
 from enead.tuning.study_measures import (
     OBJECTIVES,
     anchors,
-    curve_reach,
     draw_noise,
     evaluations_to_oracle,
     evaluations_to_tolerance,
     exhaustive_answers,
-    exhaustive_cc,
     normalised_cc,
 )
+from enead.tuning.study_report import write_study
 from enead.tuning.surrogate import DiscreteSpace
 
 log = logging.getLogger(__name__)
-VARIANT_NAMES = {
-    "scratch": "from scratch",
-    "meta": "meta prior (the paper's mean of the earlier levels)",
-    "meta_own_data": "meta prior, spread at least the own data's (meta_uncertainty: own_data)",
-    "rank": "meta prior, rank-weighted (meta_weighting: rank)",
-}
 
 
 def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str, Any]:
@@ -172,7 +166,150 @@ def replay(
     return tuner
 
 
+METHODS = ("heuristic", "rl", "bo", "random")  # from scratch, every level
+# bo from scratch, the paper's mean prior (with either spread), rank-weighted
+VARIANTS = ("scratch", "meta", "meta_own_data", "rank")
+# CI sizes: 8 short clips, 2 levels, linear filling only (no trained predictor needed)
+SMOKE_OVERRIDES = [
+    "tune.dataset.count=8",
+    "tune.dataset.duration_s=4.0",
+    "levels.count=2",
+    "levels.draws=2",
+    "levels.workers=1",
+    "knobs.knobs.interpolation=[linear]",
+    "knobs.knobs.skip=[0,1,2,3]",
+]
+
+
 def main(argv: list[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if args.redraws < 0:
+        parser.error(f"--redraws {args.redraws}: give 0 or more")
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    overrides = SMOKE_OVERRIDES if args.smoke else []
+    if args.levels:
+        overrides = [*overrides, f"levels.file={args.levels}"]
+    table = build_table(overrides, args.workers)
+    redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
+    space = DiscreteSpace.of(table["knobs"])
+    thresholds = args.thresholds or [float(t) for t in table["thresholds"]]
+    levels = {int(k): np.array(v) for k, v in table["levels"].items()}
+    noise = draw_noise([table, *redrawn], thresholds) if redrawn else {}
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    budget = min(args.max_evals, len(space.configurations()))
+    replays = Replays(space, levels, thresholds, noise, budget)
+    for seed in range(args.seeds):
+        replays.run_seed(seed)
+        log.info("seed %d done", seed)
+    reaches = {
+        "exact": (replays.reach, replays.reach_meta),
+        "tolerant": (replays.reach_tolerant, replays.reach_meta_tolerant),
+    }
+    write_study(
+        out, replays.curves, reaches, replays.transfer, noise, budget, levels, space, thresholds
+    )
+    return 0
+
+
+@dataclass
+class Replays:
+    """Every method replayed against the table, seed by seed: tuning curves, evaluations to
+    the exhaustive dictionary (exactly and within the draw noise) and the transfer."""
+
+    space: DiscreteSpace
+    levels: dict[int, NDArray]
+    thresholds: list[float]
+    noise: dict[int, dict]
+    budget: int
+    curves: dict[str, list] = field(default_factory=lambda: {m: [] for m in METHODS})
+    reach: dict[str, list] = field(default_factory=lambda: {m: [] for m in METHODS})
+    # the same, within the draw noise (evaluations_to_tolerance, the level's median std)
+    reach_tolerant: dict[str, list] = field(default_factory=lambda: {m: [] for m in METHODS})
+    transfer: dict[str, list] = field(default_factory=lambda: {v: [] for v in VARIANTS})
+    reach_meta: dict[tuple[int, str], list] = field(default_factory=dict)
+    reach_meta_tolerant: dict[tuple[int, str], list] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.oracles = {
+            level: exhaustive_answers(values, self.thresholds)
+            for level, values in self.levels.items()
+        }
+
+    def run_seed(self, seed: int) -> None:
+        self._transfer(seed, self._from_scratch(seed))
+
+    def _cc_curve(self, tuner: Instance, values: NDArray) -> list[float]:
+        return [normalised_cc(tuner, values, self.thresholds, n) for n in range(2, self.budget + 1)]
+
+    def _within_noise(self, tuner: Instance, level: int) -> int | None:
+        values, std = self.levels[level], self.noise[level]["median_std"]
+        return evaluations_to_tolerance(tuner, values, self.thresholds, std)
+
+    def _from_scratch(self, seed: int) -> dict[int, Instance]:
+        """Every method on every level from scratch; bo's instances per level (the transfer
+        compares with them)."""
+        per_level = {m: [] for m in METHODS}
+        scratch: dict[int, Instance] = {}
+        for level, values in self.levels.items():
+            for method in METHODS:
+                tuner = replay(method, self.space, values, seed, self.budget)
+                if method == "bo":
+                    scratch[level] = tuner
+                per_level[method].append(self._cc_curve(tuner, values))
+                self.reach[method].append(
+                    evaluations_to_oracle(tuner, self.oracles[level], self.thresholds)
+                )
+                if self.noise:  # only measured with redraws
+                    self.reach_tolerant[method].append(self._within_noise(tuner, level))
+        for method in METHODS:  # one curve per seed: the mean over the levels
+            self.curves[method].append(np.mean(per_level[method], axis=0).tolist())
+        return scratch
+
+    def _transfer(self, seed: int, scratch: dict[int, Instance]) -> None:
+        """As the sweeper tunes the instances: level by level, each meta variant carrying the
+        estimates of its own earlier levels (level 1 has none: bo from scratch)."""
+        first = scratch[min(self.levels)].function_estimate()
+        carried = {"meta": [first], "meta_own_data": [first], "rank": [first]}
+        for level in sorted(self.levels)[1:]:
+            values = self.levels[level]
+            tuners = {
+                "scratch": scratch[level],
+                **self._with_priors(values, seed, carried),
+            }
+            for name, tuner in tuners.items():
+                self.reach_meta.setdefault((level, name), []).append(
+                    evaluations_to_oracle(tuner, self.oracles[level], self.thresholds)
+                )
+                if self.noise:
+                    self.reach_meta_tolerant.setdefault((level, name), []).append(
+                        self._within_noise(tuner, level)
+                    )
+                if level == 2:
+                    self.transfer[name].append(self._cc_curve(tuner, values))
+            for name in carried:
+                carried[name].append(tuners[name].function_estimate())
+
+    def _with_priors(self, values: NDArray, seed: int, carried: dict) -> dict[str, Instance]:
+        """bo on one level with each meta variant's prior from its earlier levels."""
+        space, budget = self.space, self.budget
+        return {
+            "meta": replay("bo", space, values, seed, budget, prior=meta_prior(carried["meta"])),
+            "meta_own_data": replay(
+                "bo",
+                space,
+                values,
+                seed,
+                budget,
+                prior=meta_prior(carried["meta_own_data"]),
+                meta_uncertainty="own_data",
+            ),
+            "rank": replay("bo", space, values, seed, budget, sources=list(carried["rank"])),
+        }
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="python -m enead.tuning.study",
         description=__doc__,
@@ -204,105 +341,7 @@ def main(argv: list[str] | None = None) -> int:
         help="tables drawn again with other detector seeds (default 2) to measure how much "
         "of each NDS is the draw; the reach within that noise is reported beside the exact",
     )
-    args = parser.parse_args(argv)
-    if args.redraws < 0:
-        parser.error(f"--redraws {args.redraws}: give 0 or more")
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
-    # CI sizes: 8 short clips, 2 levels, linear filling only (no trained predictor needed)
-    smoke = [
-        "tune.dataset.count=8",
-        "tune.dataset.duration_s=4.0",
-        "levels.count=2",
-        "levels.draws=2",
-        "levels.workers=1",
-        "knobs.knobs.interpolation=[linear]",
-        "knobs.knobs.skip=[0,1,2,3]",
-    ]
-    overrides = smoke if args.smoke else []
-    if args.levels:
-        overrides = [*overrides, f"levels.file={args.levels}"]
-    table = build_table(overrides, args.workers)
-    redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
-    space = DiscreteSpace.of(table["knobs"])
-    thresholds = args.thresholds or [float(t) for t in table["thresholds"]]
-    levels = {int(k): np.array(v) for k, v in table["levels"].items()}
-    noise = draw_noise([table, *redrawn], thresholds) if redrawn else {}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    budget = min(args.max_evals, len(space.configurations()))
-    methods = ["heuristic", "rl", "bo", "random"]
-    curves = {m: [] for m in methods}
-    reach: dict[str, list] = {m: [] for m in methods}
-    # the same, within the draw noise (evaluations_to_tolerance, the level's median std)
-    reach_tolerant: dict[str, list] = {m: [] for m in methods}
-    # bo from scratch, the paper's mean prior (with either spread), rank-weighted
-    variants = ("scratch", "meta", "meta_own_data", "rank")
-    transfer: dict[str, list] = {v: [] for v in variants}  # level 2's curves
-    reach_meta: dict[tuple[int, str], list] = {}
-    reach_meta_tolerant: dict[tuple[int, str], list] = {}
-
-    def count_within_noise(tuner: Instance, level: int) -> int | None:
-        values = levels[level]
-        return evaluations_to_tolerance(tuner, values, thresholds, noise[level]["median_std"])
-
-    oracles = {level: exhaustive_answers(values, thresholds) for level, values in levels.items()}
-    for seed in range(args.seeds):
-        per_level = {m: [] for m in methods}
-        scratch: dict[int, Instance] = {}  # bo from scratch per level: the transfer reuses it
-        for level, values in levels.items():
-            oracle = oracles[level]
-            for method in methods:
-                tuner = replay(method, space, values, seed, budget)
-                if method == "bo":
-                    scratch[level] = tuner
-                per_level[method].append(
-                    [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
-                )
-                reach[method].append(evaluations_to_oracle(tuner, oracle, thresholds))
-                if noise:  # only measured with redraws
-                    reach_tolerant[method].append(count_within_noise(tuner, level))
-        for method in methods:  # one curve per seed: the mean over the levels
-            curves[method].append(np.mean(per_level[method], axis=0).tolist())
-        # Transfer, as the sweeper tunes the instances: level by level, each meta variant
-        # carrying the estimates of its own earlier levels (level 1 has none: bo from scratch).
-        first = scratch[min(levels)].function_estimate()
-        carried = {"meta": [first], "meta_own_data": [first], "rank": [first]}
-        for level in sorted(levels)[1:]:
-            values, oracle = levels[level], oracles[level]
-            tuners = {
-                "scratch": scratch[level],
-                "meta": replay(
-                    "bo", space, values, seed, budget, prior=meta_prior(carried["meta"])
-                ),
-                "meta_own_data": replay(
-                    "bo",
-                    space,
-                    values,
-                    seed,
-                    budget,
-                    prior=meta_prior(carried["meta_own_data"]),
-                    meta_uncertainty="own_data",
-                ),
-                "rank": replay("bo", space, values, seed, budget, sources=list(carried["rank"])),
-            }
-            for name, tuner in tuners.items():
-                reach_meta.setdefault((level, name), []).append(
-                    evaluations_to_oracle(tuner, oracle, thresholds)
-                )
-                if noise:
-                    reach_meta_tolerant.setdefault((level, name), []).append(
-                        count_within_noise(tuner, level)
-                    )
-                if level == 2:
-                    transfer[name].append(
-                        [normalised_cc(tuner, values, thresholds, n) for n in range(2, budget + 1)]
-                    )
-            for name in carried:
-                carried[name].append(tuners[name].function_estimate())
-        log.info("seed %d done", seed)
-    reaches = {"exact": (reach, reach_meta), "tolerant": (reach_tolerant, reach_meta_tolerant)}
-    _write(out, curves, reaches, transfer, noise, budget, levels, space, thresholds)
-    return 0
+    return parser
 
 
 def _thresholds(text: str) -> list[float]:
@@ -319,119 +358,6 @@ def _thresholds(text: str) -> list[float]:
             + (f"; not {bad}" if bad else "")
         )
     return sorted(set(values))
-
-
-def _median(values: list, budget: int) -> str:
-    """Median evaluations, a run that never got there counting as more than the budget."""
-    reached = [v for v in values if v is not None]
-    median = float(np.median([v if v is not None else np.inf for v in values]))
-    shown = f"{median:g}" if np.isfinite(median) else f"> {budget}"
-    return f"{shown} (reached in {len(reached)} of {len(values)} runs)"
-
-
-def _write(out, curves, reaches, transfer, noise, budget, levels, space, thresholds) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    iterations = list(range(2, budget + 1))
-    labels = {"bo": "bo (w/o meta)", "scratch": "bo from scratch", "meta": "meta prior (mean)"}
-    labels |= {"meta_own_data": "meta prior, own-data spread", "rank": "meta prior, rank-weighted"}
-    for name, data, file in (
-        ("tuning curves, every level", curves, "tuning_curves"),
-        ("transfer to level 2", transfer, "transfer"),
-    ):
-        with open(out / f"{file}.csv", "w", newline="") as stream:
-            writer = csv.writer(stream)
-            writer.writerow(["iteration", *[f"{m}_{s}" for m in data for s in ("mean", "std")]])
-            arrays = {m: np.array(v) for m, v in data.items() if v}
-            for j, n in enumerate(iterations):
-                writer.writerow(
-                    [n, *[f"{f(arrays[m][:, j]):.5f}" for m in arrays for f in (np.mean, np.std)]]
-                )
-        figure, axis = plt.subplots(figsize=(6, 4))
-        for m, array in ((m, np.array(v)) for m, v in data.items() if v):
-            mean, std = array.mean(axis=0), array.std(axis=0)
-            axis.plot(iterations, mean, label=labels.get(m, m))
-            axis.fill_between(iterations, mean - std, mean + std, alpha=0.2)
-        axis.set_xlabel("evaluations")
-        axis.set_ylabel("normalised C-C (mean over requirements)")
-        axis.set_title(f"{name} (emulated): mean and spread over seeds")
-        axis.legend()
-        figure.tight_layout()
-        figure.savefig(out / f"{file}.png", dpi=110)
-        plt.close(figure)
-    configurations = space.configurations()
-    a6 = min(thresholds, key=lambda t: abs(t - 0.74))
-    (reach, reach_meta), (tolerant, tolerant_meta) = reaches["exact"], reaches["tolerant"]
-    lines = [
-        "# Tuning study (emulated)",
-        "",
-        "Requirements (vehicle NDS): " + ", ".join(f"{t:g}" for t in thresholds),
-        "",
-    ]
-    if noise:
-        lines += [
-            "How much is the draw: every configuration evaluated again with the detector "
-            "emulators seeded anew (the same scenarios): the standard deviation of its NDS "
-            "over the draws, and the share of the exhaustive dictionary's answers that "
-            "another draw gives too.",
-            "",
-            "| level | NDS std over draws, median (max) | exhaustive answers kept |",
-            "|---|---|---|",
-        ]
-        lines += [
-            f"| {level} | {n['median_std']:.4f} ({n['max_std']:.4f}) | {n['answers_kept']:.0%} |"
-            for level, n in sorted(noise.items())
-        ]
-        lines += [
-            "",
-            "Within the noise: evaluations until every answer costs no more than the "
-            "exhaustive answer for the requirement raised by the level's median std.",
-            "",
-        ]
-    header = "| method | median evaluations to the exhaustive dictionary |"
-    rule = "|---|---|"
-    if noise:
-        header, rule = header + " within the noise |", rule + "---|"
-    lines += [header, rule]
-
-    def row(label, exact, within):
-        cells = f"| {label} | {_median(exact, budget)} |"
-        return cells + (f" {_median(within, budget)} |" if noise else "")
-
-    lines += [row(f"{m}, every level", v, tolerant[m]) for m, v in reach.items()]
-    lines += [
-        row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta.get((level, name)))
-        for (level, name), v in sorted(reach_meta.items())
-    ]
-    if 2 in levels and any(transfer.values()):
-        floor = exhaustive_cc(levels[2], thresholds)
-        reached = {
-            VARIANT_NAMES[name]: curve_reach(data, floor) for name, data in transfer.items() if data
-        }
-        lines += [
-            "",
-            "The transfer curve (transfer.png, level 2), read as the paper reads its figure: "
-            "evaluations until the mean normalised C-C over seeds is within 5 % of the "
-            f"exhaustive dictionary's ({floor:.3f}): "
-            + "; ".join(
-                f"{name} {n if n is not None else f'> {budget}'}" for name, n in reached.items()
-            )
-            + ".",
-        ]
-    lines += [
-        "",
-        f"Exhaustive configuration per level at {a6}:",
-        "",
-        "| level | configuration |",
-        "|---|---|",
-    ]
-    for level, values in levels.items():
-        lines.append(f"| {level} | {configurations[exhaustive_answers(values, [a6])[a6]]} |")
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
 
 
 if __name__ == "__main__":

@@ -180,14 +180,7 @@ def snapshot(
         bool(with_occlusion),
     )
     return Clip(
-        time_s=row[:, 0],
-        ego_xy=row[:, 1:3],
-        ego_heading_rad=row[:, 3],
-        ego_speed_mps=row[:, 4],
-        ego_accel_mps2=row[:, 5],
-        ego_lane=row[:, 6].astype(np.int8),
-        ego_lateral_offset_m=row[:, 7],
-        ego_road_position_m=row[:, 8],
+        **_ego_columns(row),
         frame_box_start=np.array([0, len(kept)], dtype=np.int64),
         box_center=centre,
         box_size_wlh=size_wlh,
@@ -200,6 +193,20 @@ def snapshot(
         density_measured=np.zeros(0, dtype=np.float32),
         ego_battery_wh=np.zeros(2),
     )
+
+
+def _ego_columns(ego: NDArray) -> dict[str, NDArray]:
+    """The clip's per-frame ego fields from the rows of ego_row()."""
+    return {
+        "time_s": ego[:, 0],
+        "ego_xy": ego[:, 1:3],
+        "ego_heading_rad": ego[:, 3],
+        "ego_speed_mps": ego[:, 4],
+        "ego_accel_mps2": ego[:, 5],
+        "ego_lane": ego[:, 6].astype(np.int8),
+        "ego_lateral_offset_m": ego[:, 7],
+        "ego_road_position_m": ego[:, 8],
+    }
 
 
 def _assemble(
@@ -258,14 +265,7 @@ def _assemble(
     else:
         hidden = np.zeros(len(frame_of))
     return Clip(
-        time_s=ego[:, 0],
-        ego_xy=ego_xy,
-        ego_heading_rad=ego_heading,
-        ego_speed_mps=ego[:, 4],
-        ego_accel_mps2=ego[:, 5],
-        ego_lane=ego[:, 6].astype(np.int8),
-        ego_lateral_offset_m=ego[:, 7],
-        ego_road_position_m=ego[:, 8],
+        **_ego_columns(ego),
         frame_box_start=starts,
         box_center=np.column_stack([centre, size_lwh[:, 2] / 2.0]).astype(np.float32),
         box_size_wlh=size_lwh[:, [1, 0, 2]].astype(np.float32),
