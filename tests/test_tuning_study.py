@@ -33,7 +33,7 @@ def test_study_writes_curves_and_summary(tmp_path):
     assert rows[0]["iteration"] == "2"
     # after the two anchors every requirement is answered by the highest-computation anchor
     # or the lowest, so the curve starts at most at 1 and never rises
-    for method in ("heuristic", "rl", "bo", "random"):
+    for method in ("heuristic", "rl", "bo", "bo_requirements", "random"):
         means = [float(r[f"{method}_mean"]) for r in rows]
         assert means[0] <= 1.0 and all(
             b <= a + 1e-12 for a, b in zip(means, means[1:], strict=False)
@@ -49,7 +49,33 @@ def test_study_writes_curves_and_summary(tmp_path):
         rows = [line for line in summary.splitlines() if line.startswith("| bo, level 2, ")]
         assert any(variant in row for row in rows), variant
     transfer = list(csv.DictReader(open(tmp_path / "transfer.csv")))
-    assert {"scratch_mean", "meta_mean", "rank_mean"} <= set(transfer[0])
+    assert {"scratch_mean", "meta_mean", "rank_mean", "requirements_meta_mean"} <= set(transfer[0])
+    # the paired comparisons: the requirement-aware bo against EHVI and random, the transfer
+    assert "| from scratch, every level | bo, requirement-aware (w/o meta) | bo (w/o meta) |" in (
+        summary
+    )
+    assert "| later levels | meta prior (mean) | bo from scratch |" in summary
+
+
+def test_paired_comparisons_pair_by_level_and_seed_and_count_misses_past_the_budget():
+    """_comparison_lines: first minus second run by run; a run that never got there counts
+    budget + 1; an interval that excludes 0 says fewer or more, else not distinguishable."""
+    from enead.tuning.study_report import _comparison_lines
+
+    reach = {
+        "bo": [10, 12, 20, 9, 30, 14],
+        "bo_requirements": [4, 5, 6, 4, 7, 5],
+        "random": [11, None, 18, 10, 29, 15],  # None: not reached within the budget of 40
+    }
+    reach_meta = {(2, "meta"): [5, 6, 5], (2, "scratch"): [5, 7, 4]}
+    lines = _comparison_lines(reach, reach_meta, budget=40)
+    rows = {tuple(c.strip() for c in line.split("|")[2:4]): line for line in lines if "|" in line}
+    requirements_vs_bo = rows[("bo, requirement-aware (w/o meta)", "bo (w/o meta)")]
+    assert "| 6 | -10.7 |" in requirements_vs_bo and requirements_vs_bo.endswith("| fewer |")
+    bo_vs_random = rows[("bo (w/o meta)", "random")]
+    assert f"| {np.mean([-1, 12 - 41, 2, -1, 1, -1]):+.1f} |" in bo_vs_random
+    meta = rows[("meta prior (mean)", "bo from scratch")]
+    assert "| 3 | +0.0 |" in meta and meta.endswith("| not distinguishable |")
 
 
 def test_exhaustive_replay_gives_the_cheapest_configuration_meeting_each_threshold():

@@ -123,10 +123,15 @@ def test_too_many_failures_stop_with_a_message(tmp_path):
         ("hydra.sweeper.anchors=[['model=tiny'],['model=large','skip=0']]", "outside the space"),
         ("hydra.sweeper.fallback=cheapest", "fallback = 'cheapest'; allowed"),
         ("hydra.sweeper.meta_uncertainty=wide", "meta_uncertainty = 'wide'; allowed"),
+        ("hydra.sweeper.acquisition=ucb", "acquisition = 'ucb'; allowed"),
+        (
+            ("hydra.sweeper.acquisition=requirements", "hydra.sweeper.requirements.nds=[]"),
+            "give hydra.sweeper.requirements.<quality objective>",
+        ),
     ],
 )
 def test_bad_config_is_a_clear_error_at_setup(tmp_path, override, message):
-    folder, done = sweep(tmp_path, override)
+    folder, done = sweep(tmp_path, *([override] if isinstance(override, str) else override))
     assert done.returncode != 0
     assert message in done.stderr
     assert not (folder / "journal.jsonl").exists()
@@ -165,13 +170,16 @@ def test_tune_experiment_searches_the_paper_knob_space():
 
 
 @pytest.mark.parametrize(
-    "method", ["heuristic", "rl", "random", "exhaustive", "bo-rank", "bo-own-data"]
+    "method",
+    ["heuristic", "rl", "random", "exhaustive", "bo-rank", "bo-own-data", "bo-requirements"],
 )
 def test_every_method_runs_through_the_sweeper(tmp_path, method):
     if method == "bo-rank":  # bo with the ranking-weighted meta prior on the second instance
         chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.meta_weighting=rank"]
     elif method == "bo-own-data":  # the meta prior with the own data's spread as a floor
         chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.meta_uncertainty=own_data"]
+    elif method == "bo-requirements":  # the requirement-aware acquisition (#26 item 2)
+        chosen = ["hydra.sweeper.method=bo", "hydra.sweeper.acquisition=requirements"]
     else:
         chosen = [f"hydra.sweeper.method={method}"]
     folder, done = sweep(tmp_path, *chosen, "hydra.sweeper.max_evals=5")
@@ -180,6 +188,8 @@ def test_every_method_runs_through_the_sweeper(tmp_path, method):
     assert len(results["instances"]) == 2
     if method == "bo-own-data":
         assert results["meta_uncertainty"] == "own_data"
+    if method == "bo-requirements":
+        assert results["acquisition"] == "requirements"
     for instance in results["instances"]:
         params = [tuple(h["params"].values()) for h in instance["history"]]
         assert len(params) == len(set(params)) == 5

@@ -33,15 +33,17 @@ def values(c):
 
 
 @pytest.mark.parametrize(
-    "observed, meta, uncertainty",
+    "observed, meta, uncertainty, acquisition",
     [
-        (10, False, "residual"),
-        (40, False, "residual"),
-        (40, True, "residual"),
-        (40, True, "own_data"),
+        (10, False, "residual", "ehvi"),
+        (40, False, "residual", "ehvi"),
+        (40, True, "residual", "ehvi"),
+        (40, True, "own_data", "ehvi"),
+        (10, False, "residual", "requirements"),  # #26: the requirement-aware acquisition
+        (40, True, "residual", "requirements"),
     ],
 )
-def test_ask_with_80_configurations(benchmark, observed, meta, uncertainty):
+def test_ask_with_80_configurations(benchmark, observed, meta, uncertainty, acquisition):
     configurations = SPACE.configurations()
     low = SPACE.index({"model": "sparsebev", "skip": 9, "interpolation": "linear"})
     high = SPACE.index({"model": "bevfusion_e", "skip": 0, "interpolation": "linear"})
@@ -52,6 +54,8 @@ def test_ask_with_80_configurations(benchmark, observed, meta, uncertainty):
         (low, high),
         prior=prior,
         meta_uncertainty=uncertainty,
+        acquisition_kind=acquisition,
+        requirements=[0.69, 0.70, 0.71, 0.72, 0.73, 0.74, 0.75, 0.76],
     )
     order = [low, high] + [
         i for i in np.random.default_rng(1).permutation(80) if i not in (low, high)

@@ -19,7 +19,10 @@ that and the spread of a forest on the instance's own observations alone (SMAC's
 as the paper initialises sigma^2): the prior moves the mean but never makes the model surer
 than its own data do.
 
-Acquisition: exact 2-D EHVI (ehvi.py) over every configuration not yet evaluated. A batch of
+Acquisition over every configuration not yet evaluated: exact 2-D EHVI (ehvi.py, the paper's,
+the default) or, with ``acquisition="requirements"``, the expected reduction of the
+dictionary's loss summed over the accuracy requirements (requirement_gain.py: it scores only
+what the dictionary asks, the cheapest configuration meeting each requirement). A batch of
 q > 1 is chosen by the Kriging believer: each pick is assumed to return its predicted mean and
 the model refitted before the next pick.
 """
@@ -34,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from enead.tuning.ehvi import ehvi, hypervolume, pareto_front
+from enead.tuning.requirement_gain import requirement_gain, requirement_losses
 from enead.tuning.surrogate import DiscreteSpace, Forest
 
 REFERENCE = np.array([1.1, 1.1])
@@ -45,6 +49,8 @@ DIRECTIONS = ("minimize", "maximize")
 FALLBACKS = ("highest_cost", "most_accurate")
 # Where a meta prior's surrogate takes its spread from (see the module docstring).
 META_UNCERTAINTIES = ("residual", "own_data")
+# What the next configuration maximises: EHVI (the paper's) or the requirements' expected gain.
+ACQUISITIONS = ("ehvi", "requirements")
 
 
 class TuningError(ValueError):
@@ -109,6 +115,10 @@ class Instance:
     # the cost objective's value of every configuration where it is known before evaluation
     # (raw units, (N,)): used exactly, with no spread, instead of a forest's prediction
     known_cost: NDArray | None = None
+    acquisition_kind: str = "ehvi"  # one of ACQUISITIONS
+    # the quality objective's accuracy requirements (raw units): what "requirements" scores
+    requirements: list[float] | None = None
+    fallback: str = "most_accurate"  # the dictionary's rule for an unmet requirement
     history: list[Observation] = field(default_factory=list)
     failed: set[int] = field(default_factory=set)  # evaluations that failed: never re-asked
 
@@ -132,6 +142,7 @@ class Instance:
             raise TuningError(
                 f"meta_uncertainty = {self.meta_uncertainty!r}; allowed: {list(META_UNCERTAINTIES)}"
             )
+        self._check_acquisition()
         if self.prior is not None and np.shape(self.prior) != (size, 2):
             raise TuningError(f"prior has shape {np.shape(self.prior)}, expected ({size}, 2)")
         if self.known_cost is not None:
@@ -141,6 +152,19 @@ class Instance:
                     f"known_cost: one finite cost per configuration ({size}), got shape "
                     f"{self.known_cost.shape}"
                 )
+
+    def _check_acquisition(self) -> None:
+        if self.acquisition_kind not in ACQUISITIONS:
+            raise TuningError(
+                f"acquisition = {self.acquisition_kind!r}; allowed: {list(ACQUISITIONS)}"
+            )
+        if self.fallback not in FALLBACKS:
+            raise TuningError(f"fallback = {self.fallback!r}; allowed: {list(FALLBACKS)}")
+        if self.acquisition_kind == "requirements" and not self.requirements:
+            raise TuningError(
+                "acquisition = 'requirements' needs the quality objective's requirements "
+                "(at least one threshold)"
+            )
 
     # -- bookkeeping -------------------------------------------------------------------------
     @property
@@ -238,12 +262,22 @@ class Instance:
             stds.append(np.sqrt(variance))
         return np.column_stack(means), np.column_stack(stds)
 
+    def requirement_bounds(self) -> NDArray:
+        """The requirements as bounds on the quality's minimisation coordinate (met: <=)."""
+        quality = list(self.objectives)[1]
+        anchors = self._anchors_evaluated()
+        return np.array([self._coordinate(quality, t, anchors) for t in self.requirements or []])
+
     def acquisition(self, extra: list[tuple[int, NDArray]] = ()) -> NDArray:
-        """EHVI of every configuration (evaluated and already chosen ones get -inf)."""
+        """The acquisition of every configuration, EHVI or the requirements' expected gain
+        (evaluated and already chosen ones get -inf)."""
         mean, std = self.predict(extra)
         _, points = self.observed()
         front = np.vstack([points] + [p for _, p in extra]) if extra else points
-        values = ehvi(mean, std, front, REFERENCE)
+        if self.acquisition_kind == "requirements":
+            values = requirement_gain(mean, std, front, self.requirement_bounds(), self.fallback)
+        else:
+            values = ehvi(mean, std, front, REFERENCE)
         taken = list(self.done) + [i for i, _ in extra]
         values[taken] = -np.inf
         return values
@@ -268,11 +302,17 @@ class Instance:
         return picks
 
     def best_improvement(self) -> float:
-        """max EHVI over the unevaluated configurations, relative to the current hypervolume."""
+        """The largest acquisition over the unevaluated configurations, relative to what it
+        improves: the current hypervolume (EHVI) or the requirements' summed loss."""
         if len(self.done) >= len(self.features):
             return 0.0
         _, points = self.observed()
-        return float(self.acquisition().max()) / max(hypervolume(points, REFERENCE), 1e-12)
+        if self.acquisition_kind == "requirements":
+            losses, _ = requirement_losses(points, self.requirement_bounds(), self.fallback)
+            scale = float(losses.sum())
+        else:
+            scale = hypervolume(points, REFERENCE)
+        return float(self.acquisition().max()) / max(scale, 1e-12)
 
     # -- results -----------------------------------------------------------------------------
     def pareto(self) -> list[Observation]:

@@ -5,14 +5,16 @@ configuration of the knob space on every level once (cached; the same evaluation
 ``+experiment=tune``), then replays the tuning methods against that table, so each "evaluation"
 is a table look-up and many seeds are cheap:
 
-- tuning curves: heuristic, rl and bo without meta from scratch; per iteration the normalised
-  computation of the incumbent configurations (the dictionary's answers, cost min-max
+- tuning curves: heuristic, rl, random and bo without meta from scratch (bo with EHVI, the
+  paper's, and with the requirement-aware acquisition, ``bo_requirements``); per iteration
+  the normalised computation of the incumbent configurations (the dictionary's answers, cost min-max
   normalised with the instance's anchors) averaged over the accuracy requirements, mean and
   spread over seeds of the mean over levels (the paper's "Normalized C-C");
 - transfer: every level after the first tuned with the meta prior of the levels before it
   (the paper's mean, and rank-weighted) against the same level from scratch; the transfer
   curve is level 2's;
-- evaluations until each method's dictionary equals the exhaustive one (median over seeds);
+- evaluations until each method's dictionary equals the exhaustive one (median over seeds),
+  and paired differences between methods with 95 % bootstrap intervals (by level and seed);
 - the table of configurations per level at the default requirement (A6 = 0.74).
 
 Writes CSVs, PNGs and a markdown summary into ``--out`` (default outputs/tuning_study/).
@@ -36,6 +38,7 @@ from numpy.typing import NDArray
 from enead.tuning.baselines import PROPOSERS
 from enead.tuning.engine import Instance, meta_prior
 from enead.tuning.study_measures import (
+    FALLBACK,
     OBJECTIVES,
     anchors,
     draw_noise,
@@ -137,10 +140,12 @@ def replay(
     sources: list[np.ndarray] | None = None,
     meta_uncertainty: str = "residual",
     known_cost: bool = False,
+    thresholds: list[float] | None = None,
 ) -> Instance:
     """One instance tuned against the table by ``method`` for ``budget`` evaluations (with
     the meta prior ``prior``, or the rank-weighted ``sources``); ``known_cost``: the table's
-    cost column given to the instance as known (Instance.known_cost), not modelled."""
+    cost column given to the instance as known (Instance.known_cost), not modelled;
+    ``thresholds``: the requirements ``bo_requirements`` scores (the study's fallback)."""
     tuner = Instance(
         space,
         OBJECTIVES,
@@ -150,13 +155,16 @@ def replay(
         sources=sources or None,
         meta_uncertainty=meta_uncertainty,
         known_cost=values[:, 0] if known_cost else None,
+        acquisition_kind=BO_ACQUISITIONS.get(method, "ehvi"),
+        requirements=thresholds,
+        fallback=FALLBACK,
     )
     rng = np.random.default_rng(seed)
     order = [int(i) for i in rng.permutation(len(values))]
     while len(tuner.done) < min(budget, len(values)):
         if len(tuner.done) < 2:
             pick = tuner.anchors[len(tuner.done)]
-        elif method == "bo":
+        elif method in BO_ACQUISITIONS:
             pick = tuner.ask(1)[0]
         elif method in PROPOSERS:
             pick = PROPOSERS[method](tuner)
@@ -166,9 +174,12 @@ def replay(
     return tuner
 
 
-METHODS = ("heuristic", "rl", "bo", "random")  # from scratch, every level
-# bo from scratch, the paper's mean prior (with either spread), rank-weighted
-VARIANTS = ("scratch", "meta", "meta_own_data", "rank")
+# bo's acquisition per method name: EHVI (the paper's) or the requirement-aware one (#26)
+BO_ACQUISITIONS = {"bo": "ehvi", "bo_requirements": "requirements"}
+METHODS = ("heuristic", "rl", "bo", "bo_requirements", "random")  # from scratch, every level
+# bo from scratch, the paper's mean prior (with either spread), rank-weighted; and the
+# requirement-aware bo from scratch and with the mean prior
+VARIANTS = ("scratch", "meta", "meta_own_data", "rank", "requirements", "requirements_meta")
 # CI sizes: 8 short clips, 2 levels, linear filling only (no trained predictor needed)
 SMOKE_OVERRIDES = [
     "tune.dataset.count=8",
@@ -199,7 +210,7 @@ def main(argv: list[str] | None = None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     budget = min(args.max_evals, len(space.configurations()))
-    replays = Replays(space, levels, thresholds, noise, budget)
+    replays = Replays(space, levels, thresholds, noise, budget, known_cost=args.known_cost)
     for seed in range(args.seeds):
         replays.run_seed(seed)
         log.info("seed %d done", seed)
@@ -223,6 +234,7 @@ class Replays:
     thresholds: list[float]
     noise: dict[int, dict]
     budget: int
+    known_cost: bool = False  # every bo variant given the table's cost as known (#26 item 1)
     curves: dict[str, list] = field(default_factory=lambda: {m: [] for m in METHODS})
     reach: dict[str, list] = field(default_factory=lambda: {m: [] for m in METHODS})
     # the same, within the draw noise (evaluations_to_tolerance, the level's median std)
@@ -247,16 +259,28 @@ class Replays:
         values, std = self.levels[level], self.noise[level]["median_std"]
         return evaluations_to_tolerance(tuner, values, self.thresholds, std)
 
-    def _from_scratch(self, seed: int) -> dict[int, Instance]:
-        """Every method on every level from scratch; bo's instances per level (the transfer
-        compares with them)."""
+    def _replay(self, method: str, level: int, seed: int, **priors) -> Instance:
+        return replay(
+            method,
+            self.space,
+            self.levels[level],
+            seed,
+            self.budget,
+            known_cost=self.known_cost,
+            thresholds=self.thresholds,
+            **priors,
+        )
+
+    def _from_scratch(self, seed: int) -> dict[str, dict[int, Instance]]:
+        """Every method on every level from scratch; each bo acquisition's instances per
+        level (the transfer compares with them)."""
         per_level = {m: [] for m in METHODS}
-        scratch: dict[int, Instance] = {}
+        scratch: dict[str, dict[int, Instance]] = {m: {} for m in BO_ACQUISITIONS}
         for level, values in self.levels.items():
             for method in METHODS:
-                tuner = replay(method, self.space, values, seed, self.budget)
-                if method == "bo":
-                    scratch[level] = tuner
+                tuner = self._replay(method, level, seed)
+                if method in BO_ACQUISITIONS:
+                    scratch[method][level] = tuner
                 per_level[method].append(self._cc_curve(tuner, values))
                 self.reach[method].append(
                     evaluations_to_oracle(tuner, self.oracles[level], self.thresholds)
@@ -267,16 +291,18 @@ class Replays:
             self.curves[method].append(np.mean(per_level[method], axis=0).tolist())
         return scratch
 
-    def _transfer(self, seed: int, scratch: dict[int, Instance]) -> None:
+    def _transfer(self, seed: int, scratch: dict[str, dict[int, Instance]]) -> None:
         """As the sweeper tunes the instances: level by level, each meta variant carrying the
         estimates of its own earlier levels (level 1 has none: bo from scratch)."""
-        first = scratch[min(self.levels)].function_estimate()
-        carried = {"meta": [first], "meta_own_data": [first], "rank": [first]}
+        first = min(self.levels)
+        estimate = scratch["bo"][first].function_estimate()
+        carried = {"meta": [estimate], "meta_own_data": [estimate], "rank": [estimate]}
+        carried["requirements_meta"] = [scratch["bo_requirements"][first].function_estimate()]
         for level in sorted(self.levels)[1:]:
-            values = self.levels[level]
             tuners = {
-                "scratch": scratch[level],
-                **self._with_priors(values, seed, carried),
+                "scratch": scratch["bo"][level],
+                "requirements": scratch["bo_requirements"][level],
+                **self._with_priors(level, seed, carried),
             }
             for name, tuner in tuners.items():
                 self.reach_meta.setdefault((level, name), []).append(
@@ -287,25 +313,25 @@ class Replays:
                         self._within_noise(tuner, level)
                     )
                 if level == 2:
-                    self.transfer[name].append(self._cc_curve(tuner, values))
+                    self.transfer[name].append(self._cc_curve(tuner, self.levels[level]))
             for name in carried:
                 carried[name].append(tuners[name].function_estimate())
 
-    def _with_priors(self, values: NDArray, seed: int, carried: dict) -> dict[str, Instance]:
+    def _with_priors(self, level: int, seed: int, carried: dict) -> dict[str, Instance]:
         """bo on one level with each meta variant's prior from its earlier levels."""
-        space, budget = self.space, self.budget
         return {
-            "meta": replay("bo", space, values, seed, budget, prior=meta_prior(carried["meta"])),
-            "meta_own_data": replay(
+            "meta": self._replay("bo", level, seed, prior=meta_prior(carried["meta"])),
+            "meta_own_data": self._replay(
                 "bo",
-                space,
-                values,
+                level,
                 seed,
-                budget,
                 prior=meta_prior(carried["meta_own_data"]),
                 meta_uncertainty="own_data",
             ),
-            "rank": replay("bo", space, values, seed, budget, sources=list(carried["rank"])),
+            "rank": self._replay("bo", level, seed, sources=list(carried["rank"])),
+            "requirements_meta": self._replay(
+                "bo_requirements", level, seed, prior=meta_prior(carried["requirements_meta"])
+            ),
         }
 
 
@@ -320,6 +346,12 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--out", default="outputs/tuning_study")
     parser.add_argument("--smoke", action="store_true", help="CI sizes (+smoke=ci)")
+    parser.add_argument(
+        "--known-cost",
+        action="store_true",
+        help="give every bo variant the table's cost as known (Instance.known_cost) instead "
+        "of modelling it (the paper's form, the default)",
+    )
     parser.add_argument(
         "--levels",
         default=None,

@@ -15,12 +15,15 @@ from pathlib import Path
 import numpy as np
 
 from enead.tuning.study_measures import curve_reach, exhaustive_answers, exhaustive_cc
+from enead.utils.stats import mean_ci95
 
 VARIANT_NAMES = {
     "scratch": "from scratch",
     "meta": "meta prior (the paper's mean of the earlier levels)",
     "meta_own_data": "meta prior, spread at least the own data's (meta_uncertainty: own_data)",
     "rank": "meta prior, rank-weighted (meta_weighting: rank)",
+    "requirements": "requirement-aware acquisition, from scratch",
+    "requirements_meta": "requirement-aware acquisition, meta prior (mean)",
 }
 CURVE_LABELS = {
     "bo": "bo (w/o meta)",
@@ -28,7 +31,18 @@ CURVE_LABELS = {
     "meta": "meta prior (mean)",
     "meta_own_data": "meta prior, own-data spread",
     "rank": "meta prior, rank-weighted",
+    "bo_requirements": "bo, requirement-aware (w/o meta)",
+    "requirements": "requirement-aware from scratch",
+    "requirements_meta": "requirement-aware, meta prior (mean)",
 }
+# Paired comparisons of the evaluations to the exhaustive dictionary (first minus second):
+# from scratch on every level, and the transfer on the levels after the first.
+SCRATCH_PAIRS = (("bo_requirements", "bo"), ("bo_requirements", "random"), ("bo", "random"))
+TRANSFER_PAIRS = (
+    ("meta", "scratch"),
+    ("requirements_meta", "requirements"),
+    ("requirements_meta", "meta"),
+)
 
 
 def write_study(out, curves, reaches, transfer, noise, budget, levels, space, thresholds) -> None:
@@ -47,6 +61,7 @@ def write_study(out, curves, reaches, transfer, noise, budget, levels, space, th
     ]
     lines += _noise_lines(noise)
     lines += _reach_lines(reaches, noise, budget)
+    lines += _comparison_lines(*reaches["exact"], budget)
     lines += _transfer_lines(transfer, levels, thresholds, budget)
     lines += _exhaustive_lines(levels, space, thresholds)
     (Path(out) / "summary.md").write_text("\n".join(lines) + "\n")
@@ -124,6 +139,43 @@ def _reach_lines(reaches: dict, noise: dict, budget: int) -> list[str]:
         row(f"bo, level {level}, {VARIANT_NAMES[name]}", v, tolerant_meta.get((level, name)))
         for (level, name), v in sorted(reach_meta.items())
     ]
+
+
+def _comparison_lines(reach: dict, reach_meta: dict, budget: int) -> list[str]:
+    """Paired differences of the evaluations to the exhaustive dictionary (a run that never
+    got there counts budget + 1), by level and seed, with their 95 % BCa intervals."""
+    transfer: dict[str, list] = {}
+    for (_, name), values in sorted(reach_meta.items()):  # levels pooled, in level order
+        transfer.setdefault(name, []).extend(values)
+    rows = [("from scratch, every level", a, b, reach) for a, b in SCRATCH_PAIRS]
+    rows += [("later levels", a, b, transfer) for a, b in TRANSFER_PAIRS]
+    lines = [
+        "",
+        "Paired by level and seed (a run that never reaches the exhaustive dictionary counts "
+        f"{budget + 1}): the mean difference in evaluations, first minus second, with its "
+        "95 % BCa bootstrap interval.",
+        "",
+        "| runs | first | second | pairs | mean difference | 95 % interval | verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for label, first, second, data in rows:
+        if not data.get(first) or not data.get(second):
+            continue
+        pairs = _counted(data[first], budget) - _counted(data[second], budget)
+        interval = mean_ci95(pairs, random_state=0, method="BCa", resamples=10_000)
+        verdict = "not distinguishable"
+        if interval is not None and not interval[0] <= 0.0 <= interval[1]:
+            verdict = "fewer" if interval[1] < 0 else "more"
+        shown = "-" if interval is None else f"[{interval[0]:+.1f}, {interval[1]:+.1f}]"
+        lines.append(
+            f"| {label} | {CURVE_LABELS.get(first, first)} | {CURVE_LABELS.get(second, second)} "
+            f"| {len(pairs)} | {pairs.mean():+.1f} | {shown} | {verdict} |"
+        )
+    return lines
+
+
+def _counted(values: list, budget: int) -> np.ndarray:
+    return np.array([budget + 1 if v is None else v for v in values], dtype=float)
 
 
 def _transfer_lines(transfer: dict, levels: dict, thresholds: list[float], budget: int):

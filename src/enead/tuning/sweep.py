@@ -22,6 +22,7 @@ import numpy as np
 
 from enead.tuning.baselines import PROPOSERS
 from enead.tuning.engine import (
+    ACQUISITIONS,
     FALLBACKS,
     META_UNCERTAINTIES,
     Instance,
@@ -77,6 +78,7 @@ class SweepSettings:
     convergence_patience: int
     fallback: str = "most_accurate"
     meta_uncertainty: str = "residual"
+    acquisition: str = "ehvi"
 
     @classmethod
     def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
@@ -121,6 +123,9 @@ class SweepSettings:
             convergence_patience=int(settings.get("convergence_patience", 5)),
             fallback=cls._fallback(settings.get("fallback", "most_accurate")),
             meta_uncertainty=cls._uncertainty(settings.get("meta_uncertainty", "residual")),
+            acquisition=cls._acquisition(
+                settings.get("acquisition", "ehvi"), requirements.get(list(objectives)[1])
+            ),
         )
 
     @staticmethod
@@ -134,6 +139,19 @@ class SweepSettings:
         if value not in META_UNCERTAINTIES:
             raise TuningError(
                 f"hydra.sweeper.meta_uncertainty = {value!r}; allowed: {list(META_UNCERTAINTIES)}"
+            )
+        return str(value)
+
+    @staticmethod
+    def _acquisition(value: Any, thresholds: list[float] | None) -> str:
+        if value not in ACQUISITIONS:
+            raise TuningError(
+                f"hydra.sweeper.acquisition = {value!r}; allowed: {list(ACQUISITIONS)}"
+            )
+        if value == "requirements" and not thresholds:
+            raise TuningError(
+                "hydra.sweeper.acquisition = requirements scores the accuracy requirements: "
+                "give hydra.sweeper.requirements.<quality objective> (at least one threshold)"
             )
         return str(value)
 
@@ -260,6 +278,9 @@ class TuningSweep:
                 prior=meta_prior(estimates) if transfer and not rank else None,
                 sources=list(estimates) if rank else None,
                 meta_uncertainty=s.meta_uncertainty,
+                acquisition_kind=s.acquisition,
+                requirements=[float(t) for t in s.requirements.get(list(s.objectives)[1], [])],
+                fallback=s.fallback,
             )
             rng = np.random.default_rng(s.seed + number)
             rest = [i for i in rng.permutation(len(configurations)) if i not in s.anchors]
@@ -416,6 +437,7 @@ class TuningSweep:
                 "meta": self.settings.meta,
                 "meta_weighting": self.settings.meta_weighting,
                 "meta_uncertainty": self.settings.meta_uncertainty,
+                "acquisition": self.settings.acquisition,
                 "fallback": self.settings.fallback,
                 "objectives": dict(self.settings.objectives),
                 "instances": results,

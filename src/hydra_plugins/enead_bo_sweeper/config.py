@@ -29,6 +29,9 @@ class EneadBOSweeperConf:
     anchors: Any = None
     cost_estimate: Any = None  # dotted path of function(params, app config) -> estimated cost
     method: str = "bo"  # bo | heuristic | rl | random | exhaustive
+    # bo's acquisition: ehvi (the paper's) | requirements (the expected reduction of the
+    # dictionary's loss over `requirements`; enead.tuning.requirement_gain)
+    acquisition: str = "ehvi"
     max_evals: int = 80  # per instance, anchors included
     batch_size: int = 1  # configurations proposed (and launched) together
     seed: int = 0
