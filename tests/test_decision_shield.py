@@ -85,6 +85,18 @@ def test_a_lane_change_into_an_unsafe_gap_is_kept():
     assert int(shielded(0, 0.0)(blocked_right, ALLOWED)[0]) == 0
 
 
+def test_each_check_can_be_switched_off_alone():
+    """longitudinal=False: an unsafe change is still kept, the command passes unchanged;
+    lane_change=False: the change goes through, the command is still capped."""
+    unsafe = rule_observation(25.0, 30.0, own_front=(8.0, -8.0), right_front=(-1.0, 0.0))
+    lane, params, _ = shielded(2, 1.0, ShieldSettings(longitudinal=False))(unsafe, ALLOWED)
+    assert int(lane) == 1 and torch.all(params[..., 1] == 1.0)
+    lane, params, _ = shielded(1, 1.0, ShieldSettings(lane_change=False))(unsafe, ALLOWED)
+    assert float(params[1, 1]) < 0.0  # braking behind the close, slower leader
+    lane, _, _ = shielded(2, 1.0, ShieldSettings(lane_change=False))(unsafe, ALLOWED)
+    assert int(lane) == 2
+
+
 def test_a_lane_change_is_bounded_by_both_leaders():
     observation = rule_observation(25.0, 30.0, own_front=(30.0, -3.0), left_front=(45.0, 0.0))
     _, params, _ = shielded(0, 1.0)(observation, ALLOWED)

@@ -1,6 +1,7 @@
 """Why a trained agent collides: what it saw and did in the seconds before each collision.
 
     .venv/bin/python tests/benchmarks/collision_causes.py RUN_DIR [RUN_DIR ...] [--json OUT]
+        [--emulated-only] [--shield [--shield-only longitudinal|lane_change]]
 
 RUN_DIR is a decision run (``python -m enead.train +experiment=decision``, or a stage folder
 of ``make reproduce``: reports/default/decision/enead). Its policy.pt drives every test route
@@ -50,6 +51,7 @@ WINDOW_S = 3.0  # the trace kept before each collision
 LANE_CHANGE_S = 2.0
 PERCEPTION_S = 1.0
 MISSED_BY_M = 5.0
+SHIELD_CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches (--shield-only)
 OWN_FRONT = SLOTS.index("own_front")
 _GAP = len(EGO_FEATURES) + OWN_FRONT * len(VEHICLE_FEATURES)  # observation index of its gap
 
@@ -184,7 +186,7 @@ def explain(trace: list[dict], episode: dict, settings: EnvSettings, gamma: floa
     }
 
 
-def analyse(run_dir: Path, ground_truth: bool, shield: bool = False) -> dict:
+def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str = "") -> dict:
     env_settings, shared, cache_dir, agent = run_settings(run_dir)
     if ground_truth:
         perception = replace(env_settings.perception, mode="ground_truth")
@@ -204,7 +206,9 @@ def analyse(run_dir: Path, ground_truth: bool, shield: bool = False) -> dict:
         from enead.decision.agents.shield import Shielded, ShieldSettings
 
         range_m = shared["world"].sensor.range_m
-        policy = Shielded(policy, ShieldSettings(), range_m, env_settings.accel_scale_mps2)
+        checks = {c: not only or c == only for c in SHIELD_CHECKS}  # both, or the one named
+        settings = ShieldSettings(**checks)
+        policy = Shielded(policy, settings, range_m, env_settings.accel_scale_mps2)
     beta_1 = float(agent.get("target_penalty", 0.0))
     collisions, steps, rewards, gaps, episodes = [], 0, [], [], []
     for route in range(len(env.routes)):
@@ -221,6 +225,7 @@ def analyse(run_dir: Path, ground_truth: bool, shield: bool = False) -> dict:
         "run": str(run_dir),
         "perception": "ground_truth" if ground_truth else env_settings.perception.mode,
         "shield": shield,
+        "shield_checks": (only or "both") if shield else None,
         "routes": len(env.routes),
         "steps": steps,
         "gamma": gamma,
@@ -297,6 +302,12 @@ def main(argv: list[str]) -> None:
     parser.add_argument(
         "--shield", action="store_true", help="drive each set-up under the safety shield too"
     )
+    parser.add_argument(
+        "--shield-only",
+        choices=SHIELD_CHECKS,
+        default="",
+        help="with --shield: only this check of the shield (default: both)",
+    )
     arguments = parser.parse_args(argv)
     for run in arguments.runs:
         if not (run / "policy.pt").is_file() or not (run / "config_effective.yaml").is_file():
@@ -306,7 +317,7 @@ def main(argv: list[str]) -> None:
     for run in arguments.runs:
         for ground_truth in (False,) if arguments.emulated_only else (False, True):
             for shield in (False, True) if arguments.shield else (False,):
-                results.append(analyse(run, ground_truth, shield))
+                results.append(analyse(run, ground_truth, shield, arguments.shield_only))
                 print(report(results[-1]), "\n", flush=True)
             if arguments.shield:
                 print(shield_comparison(results[-2], results[-1]), "\n", flush=True)

@@ -12,6 +12,8 @@ policy could). Two checks, after Treiber's IDM and Kesting's MOBIL (as the rule 
   has a vehicle alongside, when the new follower or the ego would have to brake harder than
   ``safe_decel_mps2`` (MOBIL's safety criterion), or when, at today's speeds, a gap would
   shrink below ``min_gap_m`` within ``lane_change_s`` (the time a change takes).
+
+Each check can be switched off (``longitudinal``, ``lane_change``) to measure what it buys.
 """
 
 from __future__ import annotations
@@ -50,6 +52,8 @@ class ShieldSettings:
     lane_change_s: float = spec(
         2.0, help="how long a lane change takes: gaps must last this long", unit="s", min=0.0
     )
+    longitudinal: bool = spec(True, help="cap the commanded acceleration (IDM's bound)")
+    lane_change: bool = spec(True, help="keep the lane where a change is unsafe (MOBIL's check)")
 
 
 class Shielded(nn.Module):
@@ -91,9 +95,15 @@ class Shielded(nn.Module):
         lane = np.array(out[0], dtype=np.int64)
         params = np.array(out[1], dtype=np.float32)  # (..., K, P)
         v, _, gap, speed = perceived_traffic(observation, self.range_m)
-        for choice, side in _SIDE.items():
+        for choice, side in _SIDE.items() if self.settings.lane_change else ():
             unsafe = (lane == choice) & ~self.lane_change_safe(side, v, gap, speed)
             lane = np.where(unsafe, KEEP, lane)
+        if self.settings.longitudinal:
+            params = self._capped(lane, params, v, gap, speed)
+        return (torch.as_tensor(lane), torch.as_tensor(params), *out[2:])
+
+    def _capped(self, lane, params, v, gap, speed):
+        """The executed slot's velocity change capped at the leaders' IDM bound."""
         own = _SLOT["own_front"]
         cap = self.accel_cap(v, gap[..., own], speed[..., own])
         for choice, side in _SIDE.items():
@@ -103,4 +113,4 @@ class Shielded(nn.Module):
         command = np.take_along_axis(params[..., 1], lane[..., None], axis=-1)[..., 0]
         safe = np.minimum(command, np.clip(cap / self.accel_scale, -1.0, 1.0))
         np.put_along_axis(params[..., 1], lane[..., None], safe[..., None], axis=-1)
-        return (torch.as_tensor(lane), torch.as_tensor(params), *out[2:])
+        return params
