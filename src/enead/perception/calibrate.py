@@ -57,25 +57,49 @@ class Settings:
 
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
-    zoo: PerceptionConfig = context.shared["perception"]
+    """Every emulator against its published figures on the calibration scenarios."""
     from enead.perception.fit import CALIBRATION_SEED
 
-    world, energy, cache = (
-        context.shared["world"],
-        context.shared["energy"],
-        context.cfg.paths.cache_dir,
-    )
-    dataset, _ = build_dataset(
-        world,
-        ScenarioSetSettings(count=settings.scenarios),
-        CALIBRATION_SEED,
-        energy,
-        cache,
-        workers=settings.workers,
-    )
+    zoo: PerceptionConfig = context.shared["perception"]
+    dataset = _scenarios(context, settings, settings.scenarios, CALIBRATION_SEED)
     clips = [record.load() for record in dataset]
     evaluator = Evaluator(clips, seed=CALIBRATION_SEED)
     names = settings.models or [n for n, m in zoo.models.items() if not m.branches]
+    models = _checked_models(names, evaluator, zoo)
+    metrics: dict[str, Any] = {
+        "check_frames": sum(c.frames for c in clips),
+        "tolerance": {**TOLERANCE, "condition_nds": RATIO_TOLERANCE_NDS},
+        "models": models,
+        "all_within_tolerance": all(
+            all(m["within_tolerance"].values()) and m["conditions_within_tolerance"]
+            for m in models.values()
+        ),
+    }
+    if "bevfusion" in zoo.models:
+        metrics["bevfusion_real_splits"] = _real_splits(evaluator, zoo)
+    metrics["per_scenario_nds"] = _spread(evaluator, dataset, zoo, settings.spread_model)
+    if settings.generalization_scenarios:
+        metrics["generalization"] = _generalization(context, settings, names, models, zoo)
+    if settings.plot:
+        _plot(context.output_dir / "calibration.png", models)
+    return metrics
+
+
+def _scenarios(context: RunContext, settings: Settings, count: int, seed: int):
+    dataset, _ = build_dataset(
+        context.shared["world"],
+        ScenarioSetSettings(count=count),
+        seed,
+        context.shared["energy"],
+        context.cfg.paths.cache_dir,
+        workers=settings.workers,
+    )
+    return dataset
+
+
+def _checked_models(names: list[str], evaluator: Evaluator, zoo: PerceptionConfig):
+    """Each model's check, with whether its clean figures and its per-condition NDS are
+    within the tolerances."""
     from tqdm import tqdm
 
     models: dict[str, Any] = {}
@@ -100,51 +124,39 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             "within_tolerance": within,
             "conditions_within_tolerance": ratio_ok,
         }
-    metrics: dict[str, Any] = {
-        "check_frames": sum(c.frames for c in clips),
-        "tolerance": {**TOLERANCE, "condition_nds": RATIO_TOLERANCE_NDS},
-        "models": models,
-        "all_within_tolerance": all(
-            all(m["within_tolerance"].values()) and m["conditions_within_tolerance"]
-            for m in models.values()
-        ),
+    return models
+
+
+def _real_splits(evaluator: Evaluator, zoo: PerceptionConfig) -> dict[str, Any]:
+    """BEVFusion's night/day and rain/day mAP ratios against the published real splits."""
+    model = zoo.model("bevfusion").emulator
+    severity = zoo.val_mix_severity
+    day = evaluator.metrics(model, evaluator.uniform("clear", 0), "real").mean_ap
+    night = evaluator.metrics(model, evaluator.uniform("night", severity), "real").mean_ap
+    rain = evaluator.metrics(model, evaluator.uniform("rain", severity), "real").mean_ap
+    return {
+        "published": REAL_SPLITS,
+        "emulated": {"night_over_day_map": night / day, "rainy_over_sunny_map": rain / day},
+        "note": "night is calibrated to MultiCorrupt's dark corruption; real nuScenes night "
+        "scenes also differ in traffic and scene content, which a light-only "
+        "condition does not model",
     }
-    if "bevfusion" in zoo.models:
-        model = zoo.model("bevfusion").emulator
-        severity = zoo.val_mix_severity
-        day = evaluator.metrics(model, evaluator.uniform("clear", 0), "real").mean_ap
-        night = evaluator.metrics(model, evaluator.uniform("night", severity), "real").mean_ap
-        rain = evaluator.metrics(model, evaluator.uniform("rain", severity), "real").mean_ap
-        metrics["bevfusion_real_splits"] = {
-            "published": REAL_SPLITS,
-            "emulated": {"night_over_day_map": night / day, "rainy_over_sunny_map": rain / day},
-            "note": "night is calibrated to MultiCorrupt's dark corruption; real nuScenes night "
-            "scenes also differ in traffic and scene content, which a light-only "
-            "condition does not model",
+
+
+def _generalization(context, settings: Settings, names, models, zoo) -> dict[str, Any]:
+    """The same models on scenarios the calibration never saw (another seed)."""
+    seed = context.seed + settings.seed_offset
+    other = _scenarios(context, settings, settings.generalization_scenarios, seed)
+    elsewhere = Evaluator([r.load() for r in other], seed=seed)
+    return {
+        name: {
+            "published": models[name]["clean"]["published"],
+            "emulated": elsewhere.metrics(
+                zoo.model(name).emulator, elsewhere.mix(zoo), "other"
+            ).summary(),
         }
-    metrics["per_scenario_nds"] = _spread(evaluator, dataset, zoo, settings.spread_model)
-    if settings.generalization_scenarios:
-        other, _ = build_dataset(
-            world,
-            ScenarioSetSettings(count=settings.generalization_scenarios),
-            context.seed + settings.seed_offset,
-            energy,
-            cache,
-            workers=settings.workers,
-        )
-        elsewhere = Evaluator([r.load() for r in other], seed=context.seed + settings.seed_offset)
-        metrics["generalization"] = {
-            name: {
-                "published": models[name]["clean"]["published"],
-                "emulated": elsewhere.metrics(
-                    zoo.model(name).emulator, elsewhere.mix(zoo), "other"
-                ).summary(),
-            }
-            for name in names
-        }
-    if settings.plot:
-        _plot(context.output_dir / "calibration.png", models)
-    return metrics
+        for name in names
+    }
 
 
 def _spread(evaluator: Evaluator, dataset, zoo: PerceptionConfig, name: str) -> dict[str, Any]:
