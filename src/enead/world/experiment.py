@@ -15,6 +15,7 @@ import csv
 import logging
 from collections import defaultdict
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -57,13 +58,12 @@ def _progress_bar(what: str):
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
     world: WorldConfig = context.shared["world"]
-    cache_dir = context.cfg.paths.cache_dir
     dataset, stats = build_dataset(
         world,
         settings,
         context.seed,
         context.shared["energy"],
-        cache_dir,
+        context.cfg.paths.cache_dir,
         workers=settings.workers,
         progress=_progress_bar("generating clips"),
     )
@@ -74,45 +74,8 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         stats["generated"],
         dataset.manifest_path,
     )
-
-    per_condition: dict[str, dict[str, int]] = defaultdict(lambda: {"scenarios": 0, "frames": 0})
-    per_band: dict[str, dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    occlusion_all, classes = [], np.zeros(len(VEHICLE_CLASSES), dtype=np.int64)
-    rows = []
-    for record in dataset:
-        s = record.spec
-        label = f"{s.condition}/{s.severity}/{s.density_band}"
-        per_condition[label]["scenarios"] += 1
-        per_condition[label]["frames"] += record.frames
-        band = per_band[s.density_band]
-        band["target"].append(s.density_veh_per_km_lane)
-        band["measured"].append(record.density_mean)
-        band["relative_error"].append(
-            abs(record.density_mean - s.density_veh_per_km_lane) / s.density_veh_per_km_lane
-        )
-        band["boxes_per_frame"].append(record.boxes / record.frames)
-        clip = record.load()
-        occlusion_all.append(clip.box_occlusion)
-        classes += np.bincount(clip.box_class, minlength=len(VEHICLE_CLASSES))
-        rows.append(
-            {
-                **{k: getattr(s, k) for k in s.__dataclass_fields__},
-                "density_band": s.density_band,
-                "density_measured": record.density_mean,
-                "density_measured_std": record.density_std,
-                "frames": record.frames,
-                "boxes": record.boxes,
-                "file": record.path.name,
-            }
-        )
-    with open(context.output_dir / "scenarios.csv", "w", newline="") as stream:
-        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-
-    generated = stats["generated_records"]
-    frames_generated = sum(r["frames"] for r in generated)
-    occlusion = np.concatenate(occlusion_all) if occlusion_all else np.zeros(0)
+    tally = _Tally.of(dataset)
+    _write_csv(context.output_dir / "scenarios.csv", tally.rows)
     total_frames = sum(r.frames for r in dataset)
     metrics: dict[str, Any] = {
         "manifest": str(dataset.manifest_path),
@@ -126,8 +89,57 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             }
             for name in ("train", "test")
         },
-        "per_condition": dict(sorted(per_condition.items())),
-        "density": {
+        "per_condition": dict(sorted(tally.per_condition.items())),
+        "density": tally.density(),
+        "boxes_per_frame": float(sum(r.boxes for r in dataset) / max(total_frames, 1)),
+        "class_share": tally.class_share(),
+        "occlusion": tally.occlusion_summary(),
+        "generation": _generation(stats, settings.workers),
+    }
+    metrics["levels"] = _write_levels(context, list(dataset))
+    if settings.plot:
+        _plot(context.output_dir / "scenarios.png", tally.per_band)
+    return metrics
+
+
+@dataclass
+class _Tally:
+    """The dataset counted once: scenarios and frames per condition, density per band,
+    occlusion, vehicle classes, and one CSV row per scenario."""
+
+    per_condition: dict
+    per_band: dict
+    occlusion: np.ndarray
+    classes: np.ndarray
+    rows: list
+
+    @classmethod
+    def of(cls, dataset) -> _Tally:
+        per_condition: dict = defaultdict(lambda: {"scenarios": 0, "frames": 0})
+        per_band: dict = defaultdict(lambda: defaultdict(list))
+        occlusion_all, classes = [], np.zeros(len(VEHICLE_CLASSES), dtype=np.int64)
+        rows = []
+        for record in dataset:
+            s = record.spec
+            label = f"{s.condition}/{s.severity}/{s.density_band}"
+            per_condition[label]["scenarios"] += 1
+            per_condition[label]["frames"] += record.frames
+            band = per_band[s.density_band]
+            band["target"].append(s.density_veh_per_km_lane)
+            band["measured"].append(record.density_mean)
+            band["relative_error"].append(
+                abs(record.density_mean - s.density_veh_per_km_lane) / s.density_veh_per_km_lane
+            )
+            band["boxes_per_frame"].append(record.boxes / record.frames)
+            clip = record.load()
+            occlusion_all.append(clip.box_occlusion)
+            classes += np.bincount(clip.box_class, minlength=len(VEHICLE_CLASSES))
+            rows.append(_row(record))
+        occlusion = np.concatenate(occlusion_all) if occlusion_all else np.zeros(0)
+        return cls(per_condition, per_band, occlusion, classes, rows)
+
+    def density(self) -> dict[str, Any]:
+        return {
             band: {
                 "scenarios": len(values["target"]),
                 "target_mean": float(np.mean(values["target"])),
@@ -136,30 +148,52 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
                 "relative_error_max": float(np.max(values["relative_error"])),
                 "boxes_per_frame": float(np.mean(values["boxes_per_frame"])),
             }
-            for band, values in sorted(per_band.items())
-        },
-        "boxes_per_frame": float(sum(r.boxes for r in dataset) / max(total_frames, 1)),
-        "class_share": {
-            name: float(classes[i] / max(classes.sum(), 1))
-            for i, name in enumerate(VEHICLE_CLASSES)
-        },
-        "occlusion": {
+            for band, values in sorted(self.per_band.items())
+        }
+
+    def class_share(self) -> dict[str, float]:
+        total = max(self.classes.sum(), 1)
+        return {name: float(self.classes[i] / total) for i, name in enumerate(VEHICLE_CLASSES)}
+
+    def occlusion_summary(self) -> dict[str, float]:
+        occlusion = self.occlusion
+        return {
             "mean": float(occlusion.mean()) if occlusion.size else 0.0,
             "share_over_half": float((occlusion > 0.5).mean()) if occlusion.size else 0.0,
-        },
-        "generation": {
-            "reused": stats["reused"],
-            "generated": stats["generated"],
-            "workers": settings.workers,
-            "frames_per_s_per_worker": (
-                frames_generated / sum(r["generation_s"] for r in generated) if generated else None
-            ),
-        },
+        }
+
+
+def _row(record) -> dict[str, Any]:
+    s = record.spec
+    return {
+        **{k: getattr(s, k) for k in s.__dataclass_fields__},
+        "density_band": s.density_band,
+        "density_measured": record.density_mean,
+        "density_measured_std": record.density_std,
+        "frames": record.frames,
+        "boxes": record.boxes,
+        "file": record.path.name,
     }
-    metrics["levels"] = _write_levels(context, list(dataset))
-    if settings.plot:
-        _plot(context.output_dir / "scenarios.png", per_band)
-    return metrics
+
+
+def _write_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    with open(path, "w", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _generation(stats: dict[str, Any], workers: int) -> dict[str, Any]:
+    generated = stats["generated_records"]
+    frames_generated = sum(r["frames"] for r in generated)
+    return {
+        "reused": stats["reused"],
+        "generated": stats["generated"],
+        "workers": workers,
+        "frames_per_s_per_worker": (
+            frames_generated / sum(r["generation_s"] for r in generated) if generated else None
+        ),
+    }
 
 
 def _write_levels(context: RunContext, records) -> dict[str, Any]:
