@@ -295,48 +295,18 @@ def _plots(output_dir: Path, matrix: list[list[int]], manifest: ImageManifest) -
 
 
 def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
-    import timm
-
     from enead.classifier.datamodule import ScenarioImageDataModule
-    from enead.classifier.model import DifficultyClassifier
-    from enead.classifier.uncertainty import uncertainty_analysis
-    from enead.energy.perception import ene_p_kwh_per_100km
 
     if settings.threads:
         torch.set_num_threads(settings.threads)
     log.info("torch CPU threads: %d", torch.get_num_threads())
-    stats: dict[str, Any] = {}
-    if settings.manifest:
-        manifest = ImageManifest.load(settings.manifest)
-        manifest.verify()
-    else:
-        manifest, stats = build_image_dataset(
-            context.shared["world"],
-            context.shared["energy"],
-            context.shared["perception"],
-            settings.data,
-            context.shared["levels"],
-            context.seed,
-            context.cfg.paths.cache_dir,
-        )
+    manifest, stats = _manifest(context, settings)
     encoder = settings.encoder
     if context.smoke:  # a tiny variant of the same architecture
         encoder = EncoderSettings(
             **{**asdict(encoder), "kwargs": {**encoder.kwargs, **encoder.tiny_kwargs}}
         )
-    pretrained_cfg = timm.models.get_pretrained_cfg(encoder.timm_name)
-    mean = tuple(pretrained_cfg.mean) if pretrained_cfg else (0.485, 0.456, 0.406)
-    std = tuple(pretrained_cfg.std) if pretrained_cfg else (0.229, 0.224, 0.225)
-    module = DifficultyClassifier(
-        asdict(encoder),
-        asdict(settings.head),
-        asdict(settings.mc),
-        asdict(settings.optim),
-        manifest.levels,
-        manifest.image_hw,
-        mean,
-        std,
-    )
+    module = _module(encoder, settings, manifest)
     data = ScenarioImageDataModule(manifest, settings.batch_size, settings.val_share, context.seed)
     trainer, last = _trainer(context, settings)
     start = time.perf_counter()
@@ -347,24 +317,15 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
         return None
     decision, truth = _mc_test(module, data.test_dataloader())
-    k = manifest.levels
-    matrix = confusion(truth, decision.level, k)
+    matrix = confusion(truth, decision.level, manifest.levels)
     flops = flops_per_image(module, manifest.image_hw)
-    seconds = km = 0.0
-    for s in manifest.scenarios:
-        seconds += float(s.get("duration_s", 0.0))
-        km += float(s.get("distance_km", 0.0))
-    device = context.shared["device"]
-    rate_flops_per_s = flops["total"] * settings.classification_hz
-    ene_q = ene_p_kwh_per_100km(rate_flops_per_s * seconds, km, device) if km > 0 else None
-    reference = _reference_flops(encoder, settings.head, settings.mc.passes, k)
-    latency = cpu_latency_ms(module, manifest.image_hw, settings.latency_runs)
+    reference = _reference_flops(encoder, settings.head, settings.mc.passes, manifest.levels)
     _plots(context.output_dir, matrix, manifest)
     metrics = {
         "emulated": True,
         "encoder": encoder.name,
         "timm_name": encoder.timm_name,
-        "levels": k,
+        "levels": manifest.levels,
         "image_hw": list(manifest.image_hw),
         "dataset": {
             **stats,
@@ -373,38 +334,22 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
             "val_images": len(data.val_set) if data.val_set is not None else 0,
             "test_images": len(data.test_set),
         },
-        "test": {
-            "accuracy": float((decision.level == truth).float().mean()),
-            "accuracy_argmax": float((decision.raw_level == truth).float().mean()),
-            # safe: a level at or above the true one (a costlier configuration, never a
-            # cheaper one than the scene needs)
-            "safe_rate": float((decision.level >= truth).float().mean()),
-            "safe_rate_argmax": float((decision.raw_level >= truth).float().mean()),
-            "scenario_accuracy": scenario_accuracy(decision, truth, data.test_scenarios),
-            "confusion_matrix": matrix,
-            "uncertainty": uncertainty_analysis(decision, truth),
-        },
+        "test": _test_metrics(decision, truth, data.test_scenarios, matrix),
         "reference": {
             "condition_oracle_accuracy": condition_oracle_accuracy(manifest),
         },
         "flops_per_image": flops["total"],
         "flops": flops,
         "flops_per_image_224": reference,
-        "classification_hz": settings.classification_hz,
-        "ene_q_kwh_per_100km": ene_q,
-        "ene_q_kwh_per_100km_224": (
-            ene_p_kwh_per_100km(reference * settings.classification_hz * seconds, km, device)
-            if km > 0
-            else None
-        ),
-        "device": device.name,
-        "cpu_latency_ms": latency,
+        **_ene_q(context, settings, manifest, flops["total"], reference),
+        "cpu_latency_ms": cpu_latency_ms(module, manifest.image_hw, settings.latency_runs),
         "train_s": train_s,
         "epochs": settings.epochs,
         "precision": trainer.precision,  # as resolved (classifier.precision=auto by default)
         # processes that trained (DDP: one per device) and the optimiser steps each took
         "trainer": {"world_size": trainer.world_size, "optimizer_steps": trainer.global_step},
     }
+    ene_q = metrics["ene_q_kwh_per_100km"]
     log.info(
         "%s: test accuracy %.3f (argmax %.3f), %.2f GFLOPs/image, Ene-Q %s kWh/100 km",
         encoder.name,
@@ -414,3 +359,77 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         f"{ene_q:.4f}" if ene_q is not None else "n/a",
     )
     return metrics
+
+
+def _manifest(context: RunContext, settings: Settings) -> tuple[ImageManifest, dict[str, Any]]:
+    """The image dataset: the given manifest (verified), else built (or reused) here."""
+    if settings.manifest:
+        manifest = ImageManifest.load(settings.manifest)
+        manifest.verify()
+        return manifest, {}
+    return build_image_dataset(
+        context.shared["world"],
+        context.shared["energy"],
+        context.shared["perception"],
+        settings.data,
+        context.shared["levels"],
+        context.seed,
+        context.cfg.paths.cache_dir,
+    )
+
+
+def _module(encoder: EncoderSettings, settings: Settings, manifest: ImageManifest):
+    """The LightningModule, normalising images with the encoder's pretrained statistics."""
+    import timm
+
+    from enead.classifier.model import DifficultyClassifier
+
+    pretrained_cfg = timm.models.get_pretrained_cfg(encoder.timm_name)
+    mean = tuple(pretrained_cfg.mean) if pretrained_cfg else (0.485, 0.456, 0.406)
+    std = tuple(pretrained_cfg.std) if pretrained_cfg else (0.229, 0.224, 0.225)
+    return DifficultyClassifier(
+        asdict(encoder),
+        asdict(settings.head),
+        asdict(settings.mc),
+        asdict(settings.optim),
+        manifest.levels,
+        manifest.image_hw,
+        mean,
+        std,
+    )
+
+
+def _test_metrics(decision, truth, test_scenarios, matrix) -> dict[str, Any]:
+    from enead.classifier.uncertainty import uncertainty_analysis
+
+    return {
+        "accuracy": float((decision.level == truth).float().mean()),
+        "accuracy_argmax": float((decision.raw_level == truth).float().mean()),
+        # safe: a level at or above the true one (a costlier configuration, never a
+        # cheaper one than the scene needs)
+        "safe_rate": float((decision.level >= truth).float().mean()),
+        "safe_rate_argmax": float((decision.raw_level >= truth).float().mean()),
+        "scenario_accuracy": scenario_accuracy(decision, truth, test_scenarios),
+        "confusion_matrix": matrix,
+        "uncertainty": uncertainty_analysis(decision, truth),
+    }
+
+
+def _ene_q(context, settings: Settings, manifest, flops_per_image, reference) -> dict[str, Any]:
+    """Ene-Q: the classifier's FLOPs at classification_hz over the distance the dataset's
+    scenarios drive, at the run's image size and at the encoders' standard 224 x 224."""
+    from enead.energy.perception import ene_p_kwh_per_100km
+
+    seconds = sum(float(s.get("duration_s", 0.0)) for s in manifest.scenarios)
+    km = sum(float(s.get("distance_km", 0.0)) for s in manifest.scenarios)
+    device, hz = context.shared["device"], settings.classification_hz
+
+    def kwh_per_100km(flops: float) -> float | None:
+        return ene_p_kwh_per_100km(flops * hz * seconds, km, device) if km > 0 else None
+
+    return {
+        "classification_hz": hz,
+        "ene_q_kwh_per_100km": kwh_per_100km(flops_per_image),
+        "ene_q_kwh_per_100km_224": kwh_per_100km(reference),
+        "device": device.name,
+    }
