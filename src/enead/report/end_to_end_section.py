@@ -43,6 +43,16 @@ def end_to_end_section(lines, root, summary, figures, tables) -> None:
             for name in frameworks
         ],
     )
+    _bands_table(lines, frameworks, figures, tables)
+    _against_the_paper(lines, summary, figures)
+    _energy_breakdown(lines, jobs)
+    _per_level_section(lines, summary, jobs)
+    if jobs.get("enead"):
+        _in_loop_classifier(lines, jobs["enead"])
+
+
+def _bands_table(lines, frameworks, figures, tables) -> None:
+    """Every metric per framework and density band (markdown, CSV and the bar charts)."""
     header = ["framework", "band"] + [c[1] for c in COLUMNS]
     rows, csv_rows = [], []
     for name, bands in frameworks.items():
@@ -56,6 +66,10 @@ def end_to_end_section(lines, root, summary, figures, tables) -> None:
     _csv(tables / "end_to_end.csv", header, csv_rows)
     bar_charts(figures / "end_to_end_bands.png", frameworks)
     figure(lines, "end_to_end_bands.png", "Each metric per density band and framework")
+
+
+def _against_the_paper(lines, summary, figures) -> None:
+    """The paper's ratios per band, the claims with their intervals, and why."""
     lines += ["### Against the paper", ""]
     rows = []
     for band in BANDS:
@@ -79,45 +93,41 @@ def end_to_end_section(lines, root, summary, figures, tables) -> None:
         ],
         rows,
     )
-    if summary["targets"]:
-        lines += claims_table(summary["targets"])
-        if plot_intervals(figures / "claims_intervals.png", summary["targets"]):
-            figure(
-                lines,
-                "claims_intervals.png",
-                "Each claim's estimate (dot) and paired 95 % interval (green: met, red: not "
-                "met, grey: not distinguishable) against the claim's bound (dashed)",
-            )
-        lines += _why(summary)
-    _energy_breakdown(lines, jobs)
-    _per_level_section(lines, summary, jobs)
-    enead = jobs.get("enead")
-    if enead:
-        overall = enead["test"]["overall"]
-        loop = enead.get("in_loop_classifier") or {}
-        lines += [
-            f"EneAD's classifier ran at {enead['classifier_rate_hz']} Hz in the loop: "
-            f"Ene-Q {_cell(overall['ene_q'], '.2e')} kWh/100 km (inside its Ene-P), "
-            f"{_cell(overall['switches_per_km'], '.2f')} configuration switches per km "
-            f"(paper: 2.3), {_cell(loop.get('accuracy'), '.3f')} of "
-            f"{loop.get('classifications', 0)} classifications equal to the route's true level.",
-            "",
-        ]
-        if loop.get("per_true_level"):
-            switches = loop.get("switches_per_km_per_true_level", {})
-            safe = loop.get("safe_rate_per_true_level", {})
-            lines += _table(
-                ["true level", "in-loop accuracy", "safe (predicted >= true)", "switches / km"],
-                [
-                    [
-                        lv,
-                        _cell(acc, ".3f"),
-                        _cell(safe.get(lv), ".3f"),
-                        _cell(switches.get(lv), ".2f"),
-                    ]
-                    for lv, acc in loop["per_true_level"].items()
-                ],
-            )
+    if not summary["targets"]:
+        return
+    lines += claims_table(summary["targets"])
+    if plot_intervals(figures / "claims_intervals.png", summary["targets"]):
+        figure(
+            lines,
+            "claims_intervals.png",
+            "Each claim's estimate (dot) and paired 95 % interval (green: met, red: not "
+            "met, grey: not distinguishable) against the claim's bound (dashed)",
+        )
+    lines += _why(summary)
+
+
+def _in_loop_classifier(lines, enead) -> None:
+    """EneAD's classifier in the loop: its rate, Ene-Q, switches and accuracy per level."""
+    overall = enead["test"]["overall"]
+    loop = enead.get("in_loop_classifier") or {}
+    lines += [
+        f"EneAD's classifier ran at {enead['classifier_rate_hz']} Hz in the loop: "
+        f"Ene-Q {_cell(overall['ene_q'], '.2e')} kWh/100 km (inside its Ene-P), "
+        f"{_cell(overall['switches_per_km'], '.2f')} configuration switches per km "
+        f"(paper: 2.3), {_cell(loop.get('accuracy'), '.3f')} of "
+        f"{loop.get('classifications', 0)} classifications equal to the route's true level.",
+        "",
+    ]
+    if loop.get("per_true_level"):
+        switches = loop.get("switches_per_km_per_true_level", {})
+        safe = loop.get("safe_rate_per_true_level", {})
+        lines += _table(
+            ["true level", "in-loop accuracy", "safe (predicted >= true)", "switches / km"],
+            [
+                [lv, _cell(acc, ".3f"), _cell(safe.get(lv), ".3f"), _cell(switches.get(lv), ".2f")]
+                for lv, acc in loop["per_true_level"].items()
+            ],
+        )
 
 
 def _per_level_section(lines, summary, jobs) -> None:
@@ -172,44 +182,68 @@ def _why(summary: dict[str, Any]) -> list[str]:
     t, d = summary["targets"], summary.get("diagnostics") or {}
     if not d:
         return []
-    bullets = []
+    bullets = [
+        bullet
+        for bullet in (
+            _why_ene_p(t, d, summary),
+            _why_dr(t, d),
+            _why_policies(t, d),
+            _why_collisions(t, d),
+        )
+        if bullet
+    ]
+    if not bullets:
+        return []
+    return ["### Why, measured in this run", ""] + [f"- {b}" for b in bullets] + [""]
+
+
+def _why_ene_p(t, d, summary) -> str | None:
+    """Ene-P off the paper's range where levels meet the requirement with no configuration."""
     ene_p = d["ene_p"]
     if (
-        set(t["ene_p_reduction_vs_auto"]["relation"]) != {"within"}
-        and ene_p["levels_below_requirement"]
+        set(t["ene_p_reduction_vs_auto"]["relation"]) == {"within"}
+        or not (ene_p["levels_below_requirement"])
     ):
-        share = ene_p["time_share_at_levels_below_requirement"]
-        answers = summary["dictionary_at_requirement"]
-        fallback = "; ".join(
-            f"level {lv}: {knobs_text(answers[lv]['configuration'])}, NDS "
-            f"{_cell(answers[lv]['accuracy'], '.3f')}"
-            for lv in ene_p["levels_below_requirement"]
-        )
-        bands = ", ".join(
-            f"{b} {_cell(_pct(v), '.0f')} %" for b, v in share.items() if b != "overall"
-        )
-        gflops = ene_p["gflops_per_frame"]
-        bullets.append(
-            f"**Ene-P.** At the requirement {_cell(ene_p['requirement'], '.2f')} no "
-            f"configuration the tuning evaluated meets it on level(s) "
-            f"{', '.join(ene_p['levels_below_requirement'])}, so the dictionary answers its "
-            f"fallback there ({fallback}). EneAD's classifier put it at those levels "
-            f"{_cell(_pct(share.get('overall')), '.0f')} % of its driving time (per band: "
-            f"{bands}); its perception averaged {_cell(gflops['enead'], '.1f')} GFLOPs per "
-            f"frame against Auto's {_cell(gflops['auto'], '.1f')}."
-        )
+        return None
+    share = ene_p["time_share_at_levels_below_requirement"]
+    answers = summary["dictionary_at_requirement"]
+    fallback = "; ".join(
+        f"level {lv}: {knobs_text(answers[lv]['configuration'])}, NDS "
+        f"{_cell(answers[lv]['accuracy'], '.3f')}"
+        for lv in ene_p["levels_below_requirement"]
+    )
+    bands = ", ".join(f"{b} {_cell(_pct(v), '.0f')} %" for b, v in share.items() if b != "overall")
+    gflops = ene_p["gflops_per_frame"]
+    return (
+        f"**Ene-P.** At the requirement {_cell(ene_p['requirement'], '.2f')} no "
+        f"configuration the tuning evaluated meets it on level(s) "
+        f"{', '.join(ene_p['levels_below_requirement'])}, so the dictionary answers its "
+        f"fallback there ({fallback}). EneAD's classifier put it at those levels "
+        f"{_cell(_pct(share.get('overall')), '.0f')} % of its driving time (per band: "
+        f"{bands}); its perception averaged {_cell(gflops['enead'], '.1f')} GFLOPs per "
+        f"frame against Auto's {_cell(gflops['auto'], '.1f')}."
+    )
+
+
+def _why_dr(t, d) -> str | None:
+    """DR off the paper's range: how much of it perception explains, how much driving."""
     dr = d["dr"]
-    if set(t["dr_increase_vs_auto_pct"]["relation"]) != {"within"}:
-        bullets.append(
-            f"**DR.** Perception alone (Ene-D held at Auto's) changes DR by "
-            f"{_cell(dr['perception_only_pct'], '+.2f')} %; the rest is driving energy, "
-            f"which the policy sets: Ene-D {_cell(dr['ene_d']['enead'], '.2f')} against "
-            f"Auto's {_cell(dr['ene_d']['auto'], '.2f')} kWh/100 km, "
-            f"{_cell(dr['ene_d_steady']['enead'], '.2f')} against "
-            f"{_cell(dr['ene_d_steady']['auto'], '.2f')} with the kinetic-energy change out, "
-            f"at VEL {_cell(dr['vel']['enead'], '.2f')} against {_cell(dr['vel']['auto'], '.2f')} "
-            "m/s."
-        )
+    if set(t["dr_increase_vs_auto_pct"]["relation"]) == {"within"}:
+        return None
+    return (
+        f"**DR.** Perception alone (Ene-D held at Auto's) changes DR by "
+        f"{_cell(dr['perception_only_pct'], '+.2f')} %; the rest is driving energy, "
+        f"which the policy sets: Ene-D {_cell(dr['ene_d']['enead'], '.2f')} against "
+        f"Auto's {_cell(dr['ene_d']['auto'], '.2f')} kWh/100 km, "
+        f"{_cell(dr['ene_d_steady']['enead'], '.2f')} against "
+        f"{_cell(dr['ene_d_steady']['auto'], '.2f')} with the kinetic-energy change out, "
+        f"at VEL {_cell(dr['vel']['enead'], '.2f')} against {_cell(dr['vel']['auto'], '.2f')} "
+        "m/s."
+    )
+
+
+def _why_policies(t, d) -> str | None:
+    """TTC-R / AC / DEC claims not confirmed with EneAD the worse: the policies alone."""
     policies = d["policies"]
     # the claims the interval does not confirm where EneAD's estimate is the worse one (an
     # undecided claim with EneAD ahead needs more routes, not a reason)
@@ -219,50 +253,52 @@ def _why(summary: dict[str, Any]) -> list[str]:
         if t[f"{k}_vs_auto"]["met"] is not True
         and t[f"{k}_vs_auto"]["enead"] > t[f"{k}_vs_auto"]["auto"]
     ]
-    if unmet and len(policies) == 2:
-        e, a = policies["enead"], policies["auto"]
-        label = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}
-        figures = ", ".join(
-            f"{label[k]} {_cell(e[k], '.2f')} against {_cell(a[k], '.2f')}" for k in unmet
-        )
-        alone = [k for k in unmet if e[k] is not None and a[k] is not None and e[k] > a[k]]
-        verdict = (
-            "the same ordering as in the loop: it is the policies'"
-            if len(alone) == len(unmet)
-            else f"the policies alone order {', '.join(label[k] for k in unmet if k not in alone)} "
-            "the other way: there the perception in the loop turns it"
-        )
-        bullets.append(
-            f"**{', '.join(label[k] for k in unmet)}.** EneAD drives the {e['agent']} policy, "
-            f"Auto the {a['agent']} one. On the decision stage's own test routes (the same "
-            f"perturbed perception for both, one training seed each) they had {figures}, "
-            f"{verdict} (three seeds: docs/decision.md)."
-        )
-    if not t["no_collisions"]["met"]:
-        kinds = d["collisions"]
-        text = "; ".join(f"{name} {_collision_text(k)}" for name, k in kinds.items())
-        truth = ""
-        if "enead" in policies:
-            e = policies["enead"]
-            truth = (
-                f" The EneAD policy also collided on the decision stage's test routes: "
-                f"{_cell(e['collisions'], 'd')} times with perception, "
-                f"{_cell(e['collisions_ground_truth'], 'd')} on ground truth"
-                + (
-                    f", {_cell(e['collisions_shielded'], 'd')} under the safety shield."
-                    if e.get("collisions_shielded") is not None
-                    else "."
-                )
+    if not unmet or len(policies) != 2:
+        return None
+    e, a = policies["enead"], policies["auto"]
+    label = {"ttc_r": "TTC-R", "ac": "AC", "dec": "DEC"}
+    figures = ", ".join(
+        f"{label[k]} {_cell(e[k], '.2f')} against {_cell(a[k], '.2f')}" for k in unmet
+    )
+    alone = [k for k in unmet if e[k] is not None and a[k] is not None and e[k] > a[k]]
+    verdict = (
+        "the same ordering as in the loop: it is the policies'"
+        if len(alone) == len(unmet)
+        else f"the policies alone order {', '.join(label[k] for k in unmet if k not in alone)} "
+        "the other way: there the perception in the loop turns it"
+    )
+    return (
+        f"**{', '.join(label[k] for k in unmet)}.** EneAD drives the {e['agent']} policy, "
+        f"Auto the {a['agent']} one. On the decision stage's own test routes (the same "
+        f"perturbed perception for both, one training seed each) they had {figures}, "
+        f"{verdict} (three seeds: docs/decision.md)."
+    )
+
+
+def _why_collisions(t, d) -> str | None:
+    """SUMO's collision records, and the EneAD policy's collisions on the decision stage."""
+    if t["no_collisions"]["met"]:
+        return None
+    text = "; ".join(f"{name} {_collision_text(k)}" for name, k in d["collisions"].items())
+    truth = ""
+    if "enead" in d["policies"]:
+        e = d["policies"]["enead"]
+        truth = (
+            f" The EneAD policy also collided on the decision stage's test routes: "
+            f"{_cell(e['collisions'], 'd')} times with perception, "
+            f"{_cell(e['collisions_ground_truth'], 'd')} on ground truth"
+            + (
+                f", {_cell(e['collisions_shielded'], 'd')} under the safety shield."
+                if e.get("collisions_shielded") is not None
+                else "."
             )
-        bullets.append(
-            f"**Collisions**, SUMO's records: {text}. A collision is contact by default "
-            "(`world.collision_min_gap_factor: 0`); under SUMO's default rule (null) a gap "
-            "below the follower's minGap counts too, which records with a rear-end before "
-            f"contact show.{truth}"
         )
-    if not bullets:
-        return []
-    return ["### Why, measured in this run", ""] + [f"- {b}" for b in bullets] + [""]
+    return (
+        f"**Collisions**, SUMO's records: {text}. A collision is contact by default "
+        "(`world.collision_min_gap_factor: 0`); under SUMO's default rule (null) a gap "
+        "below the follower's minGap counts too, which records with a rear-end before "
+        f"contact show.{truth}"
+    )
 
 
 def _collision_text(kinds: dict[str, Any]) -> str:
