@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass
+from functools import partial
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -190,50 +191,65 @@ def build_dataset(
         else:
             records[key] = record
     reused = len(records)
-    done = 0
+    generate = partial(generate_one, world, energy, cache_dir=str(cache_dir), folder=str(folder))
     if progress:
-        progress(done, len(todo))
+        progress(0, len(todo))
     if todo and workers == 0:
-        for spec, key in todo:
-            records[key] = generate_one(world, energy, spec, str(cache_dir), str(folder), key)
-            done += 1
+        for done, (spec, key) in enumerate(todo, 1):
+            records[key] = generate(spec=spec, key=key)
             if progress:
                 progress(done, len(todo))
     elif todo:
-        context = get_context("spawn")  # libsumo holds one simulation per process
-        with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
-            futures = {
-                pool.submit(generate_one, world, energy, spec, str(cache_dir), str(folder), key): (
-                    spec,
-                    key,
-                )
-                for spec, key in todo
-            }
-            try:
-                for future in as_completed(futures):
-                    spec, key = futures[future]
-                    try:
-                        records[key] = future.result()
-                    except BrokenProcessPool:
-                        raise RuntimeError(
-                            f"a SUMO worker process died while generating scenario "
-                            f"{spec.index} (seed {spec.seed}); nothing of it was kept"
-                        ) from None
-                    except Exception as error:
-                        raise RuntimeError(
-                            f"scenario {spec.index} (seed {spec.seed}) failed: {error}"
-                        ) from error
-                    done += 1
-                    if progress:
-                        progress(done, len(todo))
-            except BaseException:
-                for future in futures:
-                    future.cancel()
-                raise
-    scenarios = []
-    for spec, key in zip(specs, keys, strict=True):
-        record = records[key]
-        scenarios.append(ScenarioRecord.of(spec, folder / f"{key}.npz", record))
+        records.update(_generate_in_processes(generate, todo, workers, progress))
+    scenarios = [
+        ScenarioRecord.of(spec, folder / f"{key}.npz", records[key])
+        for spec, key in zip(specs, keys, strict=True)
+    ]
+    manifest_path = _write_manifest(
+        folder, fingerprint, seed, settings, world, specs, keys, records
+    )
+    stats = {
+        "reused": reused,
+        "generated": len(todo),
+        "generated_records": [records[key] for _, key in todo],
+    }
+    return ScenarioDataset(manifest_path, tuple(scenarios)), stats
+
+
+def _generate_in_processes(generate, todo, workers: int, progress) -> dict[str, dict[str, Any]]:
+    """The missing clips generated in ``workers`` spawned processes (libsumo holds one
+    simulation per process); a failure cancels the rest and names the scenario."""
+    records, done = {}, 0
+    context = get_context("spawn")
+    with ProcessPoolExecutor(max_workers=workers, mp_context=context) as pool:
+        futures = {pool.submit(generate, spec=spec, key=key): (spec, key) for spec, key in todo}
+        try:
+            for future in as_completed(futures):
+                spec, key = futures[future]
+                try:
+                    records[key] = future.result()
+                except BrokenProcessPool:
+                    raise RuntimeError(
+                        f"a SUMO worker process died while generating scenario "
+                        f"{spec.index} (seed {spec.seed}); nothing of it was kept"
+                    ) from None
+                except Exception as error:
+                    raise RuntimeError(
+                        f"scenario {spec.index} (seed {spec.seed}) failed: {error}"
+                    ) from error
+                done += 1
+                if progress:
+                    progress(done, len(todo))
+        except BaseException:
+            for future in futures:
+                future.cancel()
+            raise
+    return records
+
+
+def _write_manifest(folder, fingerprint, seed, settings, world, specs, keys, records) -> Path:
+    """The dataset's manifest (every clip's key, file, sha256 and spec), named by its seed,
+    settings and keys."""
     manifest = {
         "format_version": FORMAT_VERSION,
         "world_fingerprint": fingerprint,
@@ -251,12 +267,7 @@ def build_dataset(
     ).hexdigest()[:16]
     manifest_path = folder / "datasets" / f"{dataset_key}.json"
     write_json_atomic(manifest_path, manifest)
-    stats = {
-        "reused": reused,
-        "generated": len(todo),
-        "generated_records": [records[key] for _, key in todo],
-    }
-    return ScenarioDataset(manifest_path, tuple(scenarios)), stats
+    return manifest_path
 
 
 def load_manifest(path: str | Path) -> ScenarioDataset:
