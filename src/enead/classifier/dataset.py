@@ -276,60 +276,23 @@ def build_image_dataset(
     levels = levels_for(
         records, zoo, level_settings, seed, world.step_s, cache_dir, "the classifier's images"
     )
-    key_payload = {
-        "scenarios": [r.sha256 for r in records],
-        "settings": {k: v for k, v in asdict(settings).items() if k != "workers"},
-        "image_version": IMAGE_VERSION,
-        "seed": seed,
-    }
-    key = hashlib.sha256(json.dumps(key_payload, sort_keys=True).encode()).hexdigest()[:16]
-    folder = cache_dir / "classifier_images" / key
+    folder = cache_dir / "classifier_images" / _images_key(records, settings, seed)
     manifest_path = folder / "manifest.json"
-    previous: dict[str, dict[str, Any]] = {}
-    if manifest_path.is_file():
-        try:
-            previous = {s["key"]: s for s in ImageManifest.load(manifest_path).scenarios}
-        except ImageDataError as error:
-            log.warning("%s; rebuilding it", error)
-
-    expected = {s["key"]: s["nds_expected"] for s in levels.data.get("scenarios", [])}
-    scores = [
-        {
-            "vehicle_nds_expected": expected.get(r.path.stem),
-            "duration_s": r.frames * world.step_s,
-            "distance_km": float(np.sum(r.load().ego_speed_mps) * world.step_s) / 1000.0,
-        }
-        for r in records
-    ]
-    level_of = [levels.level_of(r.spec) for r in records]
+    previous = _previous_entries(manifest_path)
     tile_hw = (int(settings.tile_hw[0]), int(settings.tile_hw[1]))
     scenarios, todo = {}, []
-    for record, score, level in zip(records, scores, level_of, strict=True):
-        scenario_key = record.path.stem
-        entry = {
-            "key": scenario_key,
-            "index": record.spec.index,
-            "split": record.spec.split,
-            "condition": record.spec.condition,
-            "severity": record.spec.severity,
-            "density_veh_per_km_lane": record.spec.density_veh_per_km_lane,
-            "lanes": record.spec.lanes,
-            **score,
-            "level": level,
-        }
-        old = previous.get(scenario_key) or _finished_scenario(folder, scenario_key)
+    for record, entry in zip(records, _entries(records, levels, world.step_s), strict=True):
+        old = previous.get(entry["key"]) or _finished_scenario(folder, entry["key"])
         if old is not None and _valid_images(folder, old):
             entry["images"] = old["images"]
         else:
             todo.append(record)
-        scenarios[scenario_key] = entry
-
+        scenarios[entry["key"]] = entry
     results = _render_missing(todo, world, settings, tile_hw, seed, folder)
     for record, images in zip(todo, results, strict=True):
         for image in images:
             image["file"] = f"images/{record.path.stem}/{image['file']}"
         scenarios[record.path.stem]["images"] = images
-
     ordered = [scenarios[r.path.stem] for r in records]
     write_json_atomic(
         manifest_path,
@@ -360,3 +323,51 @@ def build_image_dataset(
         manifest_path,
     )
     return ImageManifest.load(manifest_path), stats
+
+
+def _images_key(records, settings: ImageSetSettings, seed: int) -> str:
+    """The images' cache key: the clips, the image settings (not the workers), the image
+    format and the seed; the levels are not in it (new levels reuse every image)."""
+    key_payload = {
+        "scenarios": [r.sha256 for r in records],
+        "settings": {k: v for k, v in asdict(settings).items() if k != "workers"},
+        "image_version": IMAGE_VERSION,
+        "seed": seed,
+    }
+    return hashlib.sha256(json.dumps(key_payload, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _previous_entries(manifest_path: Path) -> dict[str, dict[str, Any]]:
+    """The scenarios of an earlier manifest in the same folder, by key (none if unreadable)."""
+    if not manifest_path.is_file():
+        return {}
+    try:
+        return {s["key"]: s for s in ImageManifest.load(manifest_path).scenarios}
+    except ImageDataError as error:
+        log.warning("%s; rebuilding it", error)
+        return {}
+
+
+def _entries(records, levels, step_s: float) -> list[dict[str, Any]]:
+    """Each scenario's manifest entry without its images: spec, expected NDS, duration,
+    distance driven and level."""
+    expected = {s["key"]: s["nds_expected"] for s in levels.data.get("scenarios", [])}
+    entries = []
+    for record in records:
+        spec = record.spec
+        entries.append(
+            {
+                "key": record.path.stem,
+                "index": spec.index,
+                "split": spec.split,
+                "condition": spec.condition,
+                "severity": spec.severity,
+                "density_veh_per_km_lane": spec.density_veh_per_km_lane,
+                "lanes": spec.lanes,
+                "vehicle_nds_expected": expected.get(record.path.stem),
+                "duration_s": record.frames * step_s,
+                "distance_km": float(np.sum(record.load().ego_speed_mps) * step_s) / 1000.0,
+                "level": levels.level_of(spec),
+            }
+        )
+    return entries
