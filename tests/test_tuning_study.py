@@ -54,7 +54,7 @@ def test_study_writes_curves_and_summary(tmp_path):
     assert "| from scratch, every level | bo, requirement-aware (w/o meta) | bo (w/o meta) |" in (
         summary
     )
-    assert "| later levels | meta prior (mean) | bo from scratch |" in summary
+    assert "| level 2 | meta prior (mean) | bo from scratch |" in summary
 
 
 def test_paired_comparisons_pair_by_level_and_seed_and_count_misses_past_the_budget():
@@ -75,7 +75,8 @@ def test_paired_comparisons_pair_by_level_and_seed_and_count_misses_past_the_bud
     bo_vs_random = rows[("bo (w/o meta)", "random")]
     assert f"| {np.mean([-1, 12 - 41, 2, -1, 1, -1]):+.1f} |" in bo_vs_random
     meta = rows[("meta prior (mean)", "bo from scratch")]
-    assert "| 3 | +0.0 |" in meta and meta.endswith("| not distinguishable |")
+    assert meta.startswith("| level 2 |") and "| 3 | +0.0 |" in meta
+    assert meta.endswith("| not distinguishable |")
 
 
 def test_exhaustive_replay_gives_the_cheapest_configuration_meeting_each_threshold():

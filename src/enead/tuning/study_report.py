@@ -36,7 +36,7 @@ CURVE_LABELS = {
     "requirements_meta": "requirement-aware, meta prior (mean)",
 }
 # Paired comparisons of the evaluations to the exhaustive dictionary (first minus second):
-# from scratch on every level, and the transfer on the levels after the first.
+# from scratch on every level, and the transfer on each level after the first.
 SCRATCH_PAIRS = (("bo_requirements", "bo"), ("bo_requirements", "random"), ("bo", "random"))
 TRANSFER_PAIRS = (
     ("meta", "scratch"),
@@ -144,11 +144,15 @@ def _reach_lines(reaches: dict, noise: dict, budget: int) -> list[str]:
 def _comparison_lines(reach: dict, reach_meta: dict, budget: int) -> list[str]:
     """Paired differences of the evaluations to the exhaustive dictionary (a run that never
     got there counts budget + 1), by level and seed, with their 95 % BCa intervals."""
-    transfer: dict[str, list] = {}
-    for (_, name), values in sorted(reach_meta.items()):  # levels pooled, in level order
-        transfer.setdefault(name, []).extend(values)
+    by_level: dict[int, dict[str, list]] = {}
+    for (level, name), values in sorted(reach_meta.items()):
+        by_level.setdefault(level, {})[name] = values
     rows = [("from scratch, every level", a, b, reach) for a, b in SCRATCH_PAIRS]
-    rows += [("later levels", a, b, transfer) for a, b in TRANSFER_PAIRS]
+    rows += [
+        (f"level {level}", a, b, runs)
+        for level, runs in sorted(by_level.items())
+        for a, b in TRANSFER_PAIRS
+    ]
     lines = [
         "",
         "Paired by level and seed (a run that never reaches the exhaustive dictionary counts "
