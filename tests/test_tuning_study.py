@@ -39,6 +39,8 @@ def test_study_writes_curves_and_summary(tmp_path):
             b <= a + 1e-12 for a, b in zip(means, means[1:], strict=False)
         )
     summary = (tmp_path / "summary.md").read_text()
+    # its provenance: the command that made it, and the date
+    assert f"by `python -m enead.tuning.study --smoke --seeds 1 --out {tmp_path}`." in summary
     assert "median evaluations to the exhaustive dictionary | within the noise |" in summary
     # the draw-noise table: one row per level (CI: 2), each with a measured spread
     noise_rows = [line for line in summary.splitlines() if line.startswith("| 1 | 0.")]

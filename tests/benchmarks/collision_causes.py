@@ -1,7 +1,7 @@
 """Why a trained agent collides: what it saw and did in the seconds before each collision.
 
     .venv/bin/python tests/benchmarks/collision_causes.py RUN_DIR [RUN_DIR ...] [--json OUT]
-        [--emulated-only] [--shield [--shield-only longitudinal|lane_change]]
+        [--emulated-only | --ground-truth-only] [--shield [--shield-only CHECK]]
 
 RUN_DIR is a decision run (``python -m enead.train +experiment=decision``, or a stage folder
 of ``make reproduce``: reports/default/decision/enead). Its policy.pt drives every test route
@@ -300,6 +300,9 @@ def main(argv: list[str]) -> None:
     parser.add_argument("--json", type=Path, help="write every result here too")
     parser.add_argument("--emulated-only", action="store_true", help="skip the ground-truth drive")
     parser.add_argument(
+        "--ground-truth-only", action="store_true", help="skip the perturbed-perception drive"
+    )
+    parser.add_argument(
         "--shield", action="store_true", help="drive each set-up under the safety shield too"
     )
     parser.add_argument(
@@ -315,7 +318,8 @@ def main(argv: list[str]) -> None:
             parser.exit(2, message)
     results = []
     for run in arguments.runs:
-        for ground_truth in (False,) if arguments.emulated_only else (False, True):
+        modes = (False,) if arguments.emulated_only else (False, True)
+        for ground_truth in (True,) if arguments.ground_truth_only else modes:
             for shield in (False, True) if arguments.shield else (False,):
                 results.append(analyse(run, ground_truth, shield, arguments.shield_only))
                 print(report(results[-1]), "\n", flush=True)

@@ -27,6 +27,7 @@ import argparse
 import hashlib
 import json
 import logging
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -218,8 +219,19 @@ def main(argv: list[str] | None = None) -> int:
         "exact": (replays.reach, replays.reach_meta),
         "tolerant": (replays.reach_tolerant, replays.reach_meta_tolerant),
     }
+    command = " ".join(["python -m enead.tuning.study", *(sys.argv[1:] if argv is None else argv)])
+    provenance = f"Made {time.strftime('%Y-%m-%d')} by `{command}`."
     write_study(
-        out, replays.curves, reaches, replays.transfer, noise, budget, levels, space, thresholds
+        out,
+        replays.curves,
+        reaches,
+        replays.transfer,
+        noise,
+        budget,
+        levels,
+        space,
+        thresholds,
+        provenance,
     )
     return 0
 

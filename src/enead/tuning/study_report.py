@@ -45,8 +45,11 @@ TRANSFER_PAIRS = (
 )
 
 
-def write_study(out, curves, reaches, transfer, noise, budget, levels, space, thresholds) -> None:
-    """The CSVs, PNGs and summary.md of one study into ``out`` (the summary also printed)."""
+def write_study(
+    out, curves, reaches, transfer, noise, budget, levels, space, thresholds, provenance=""
+) -> None:
+    """The CSVs, PNGs and summary.md of one study into ``out`` (the summary also printed);
+    ``provenance``: the command and date that made it, written under the title."""
     iterations = list(range(2, budget + 1))
     for name, data, file in (
         ("tuning curves, every level", curves, "tuning_curves"),
@@ -56,6 +59,7 @@ def write_study(out, curves, reaches, transfer, noise, budget, levels, space, th
     lines = [
         "# Tuning study (emulated)",
         "",
+        *([provenance, ""] if provenance else []),
         "Requirements (vehicle NDS): " + ", ".join(f"{t:g}" for t in thresholds),
         "",
     ]
