@@ -246,8 +246,7 @@ def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str =
 def report(result: dict) -> str:
     over_horizon = result["penalty_per_step"] * result["gamma"] / (1 - result["gamma"])
     lines = [
-        f"## {result['run']} ({result['perception']}"
-        f"{', under the shield' if result['shield'] else ''})",
+        f"## {result['run']} ({result['perception']}{_shield_text(result)})",
         f"{len(result['collisions'])} collisions and {result['near_misses']} near-misses on "
         f"{result['routes']} test routes (TTC-R {result['ttc_r']:.2f} %, VEL "
         f"{result['vel']:.2f} m/s); "
@@ -268,6 +267,13 @@ def report(result: dict) -> str:
             f"| {c['mean_command_mps2']:.2f} | {c['speed_mps']:.1f} | {c['missed_share']:.0%} |"
         )
     return "\n".join(lines)
+
+
+def _shield_text(result: dict) -> str:
+    if not result["shield"]:
+        return ""
+    checks = result.get("shield_checks") or "both"
+    return ", under the shield" + ("" if checks == "both" else f" ({checks} check only)")
 
 
 def shield_comparison(plain: dict, shielded: dict) -> str:
