@@ -352,3 +352,37 @@ def test_the_framework_list_is_the_framework_config_group():
 
     assert sorted(FRAMEWORKS) == sorted(p.stem for p in (config_dir() / "framework").glob("*.yaml"))
     assert FRAMEWORKS[-2:] == ("enead", "oracle")  # EneAD and its Oracle after the baselines
+
+
+def test_a_framework_drives_under_the_shield_checks_it_names(compose_cfg):
+    """end_to_end.framework.shield: [] is the bare policy (the paper's frameworks); a list of
+    checks wraps it in the shield with exactly those checks on; an unknown check is refused
+    at set-up, naming the key and the allowed checks."""
+    from types import SimpleNamespace
+
+    from omegaconf import OmegaConf
+
+    from enead.config import ConfigError, validate_node
+    from enead.decision.agents.rule import RuleDriver
+    from enead.decision.agents.shield import Shielded
+    from enead.pipeline.experiment import Settings, acting_policy
+    from enead.world.config import WorldConfig
+
+    def settings(*overrides):
+        cfg = compose_cfg("+experiment=end_to_end", "framework=enead", *overrides)
+        OmegaConf.resolve(cfg)
+        return cfg, validate_node(cfg.end_to_end, Settings, "end_to_end")
+
+    cfg, plain = settings("end_to_end.framework.policy=rule")
+    world = validate_node(cfg.world, WorldConfig, "world")
+    context = SimpleNamespace(shared={"world": world})
+    assert plain.framework.shield == [] and isinstance(acting_policy(plain, context), RuleDriver)
+    _, lane_only = settings(
+        "end_to_end.framework.policy=rule", "end_to_end.framework.shield=[lane_change]"
+    )
+    shielded = acting_policy(lane_only, context)
+    assert isinstance(shielded, Shielded) and isinstance(shielded.policy, RuleDriver)
+    assert shielded.settings.lane_change and not shielded.settings.longitudinal
+    assert shielded.range_m == world.sensor.range_m
+    with pytest.raises(ConfigError, match=r"framework.shield: \['brakes'\] not a check"):
+        settings("end_to_end.framework.shield=[brakes]")

@@ -6,3 +6,4 @@ label: "EneAD: adaptive perception (classifier in the loop) + EneAD policy"
 policy: enead
 perception:
   assignment: predicted
+shield: []   # safety-shield checks to drive under (beyond the paper): [lane_change], [longitudinal, lane_change]

@@ -8,3 +8,4 @@ policy: enead
 exhaustive: true
 perception:
   assignment: level
+shield: []   # safety-shield checks to drive under (beyond the paper): [lane_change], [longitudinal, lane_change]

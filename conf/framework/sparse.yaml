@@ -6,3 +6,4 @@ policy: rpdqn
 perception:
   assignment: draw
   configurations: [{model: sparsebev, skip: 0, interpolation: linear}]
+shield: []   # safety-shield checks to drive under (beyond the paper): [lane_change], [longitudinal, lane_change]

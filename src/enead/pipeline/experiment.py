@@ -16,6 +16,10 @@ plus perception settings over ``end_to_end.env.perception``:
 - Oracle: ``assignment: level``, the routes' true levels, with a dictionary that must come
   from a search of the whole knob space (``exhaustive: true`` checks it).
 
+Any framework can drive under the safety shield (beyond the paper, whose frameworks are
+unshielded): ``end_to_end.framework.shield=[lane_change]`` (the check measured alone in
+docs/decision.md) or ``[longitudinal,lane_change]`` (enead.decision.agents.shield).
+
 ``python -m enead.sweep end_to_end`` runs every framework (one job each, joblib, 2 workers);
 ``enead.report.end_to_end`` compares them.
 """
@@ -40,6 +44,7 @@ from enead.utils.run import RunContext
 log = logging.getLogger(__name__)
 
 CONFIG_KEY = "end_to_end"
+SHIELD_CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches
 
 
 @dataclass
@@ -53,6 +58,18 @@ class FrameworkSettings:
     exhaustive: bool = spec(
         False, help="require a dictionary from a search of the whole knob space (the Oracle)"
     )
+    shield: list[str] = spec(
+        [],
+        help="the safety shield's checks the policy drives under: [] (unshielded, the "
+        "paper's), [lane_change], [longitudinal, lane_change] (beyond the paper)",
+    )
+
+    def __post_init__(self) -> None:
+        unknown = [c for c in self.shield if c not in SHIELD_CHECKS]
+        if unknown:
+            raise ValueError(
+                f"framework.shield: {unknown} not a check; allowed: {list(SHIELD_CHECKS)}"
+            )
 
 
 @dataclass
@@ -83,6 +100,19 @@ def framework_env(settings: Settings) -> EnvSettings:
     return validate_node(
         env, EnvSettings, f"{CONFIG_KEY}.env (framework {settings.framework.name})"
     )
+
+
+def acting_policy(settings: Settings, context: RunContext):
+    """The framework's greedy policy, under the shield's checks it names (if any)."""
+    policy = _policy(settings, context)
+    checks = settings.framework.shield
+    if not checks:
+        return policy
+    from enead.decision.agents.shield import Shielded, ShieldSettings
+
+    shield = ShieldSettings(**{c: c in checks for c in SHIELD_CHECKS})
+    range_m = context.shared["world"].sensor.range_m
+    return Shielded(policy, shield, range_m, settings.env.accel_scale_mps2)
 
 
 def _policy(settings: Settings, context: RunContext):
@@ -177,7 +207,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             context.seed,
             settings.classifier.vote_window,
         )
-    acting = _policy(settings, context)
+    acting = acting_policy(settings, context)
     started = time.perf_counter()
     episodes = evaluate(
         acting,
@@ -194,6 +224,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "framework": framework.name,
         "label": framework.label,
         "policy": framework.policy,
+        "shield": list(framework.shield),
         "perception": asdict(perception),
         "classifier_rate_hz": settings.classifier.rate_hz if make_source else None,
         "repeats": settings.repeats,
