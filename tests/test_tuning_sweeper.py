@@ -290,6 +290,13 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
     for rule, unmet in (("most_accurate", best), ("highest_cost", ("medium", 0))):
         got = {t: (p["model"], p["skip"]) for t, p in answers[rule].items()}
         assert got == {"0.6": cheapest, "0.8": unmet}, rule
+        # each answer's margin over its requirement, from the toy's own NDS: written by the
+        # sweeper and by the re-derivation alike (negative where the answer is a fallback)
+        want = {"0.6": toy(*cheapest, 2)["nds"] - 0.6, "0.8": toy(*unmet, 2)["nds"] - 0.8}
+        results = yaml.safe_load((tmp_path / rule / "optimization_results.yaml").read_text())
+        again = rederive(tmp_path / rule / "optimization_results.yaml", rule)["instances"][0]
+        for margins in (results["instances"][0]["margins"], again["margins"]):
+            assert margins == pytest.approx(want), rule
     # the command line writes the re-derived file; a missing file is named
     out = tmp_path / "again" / "dictionary.yaml"
     results = tmp_path / "highest_cost" / "optimization_results.yaml"

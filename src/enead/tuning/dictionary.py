@@ -171,7 +171,7 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
     """The dictionary of a finished sweep under another fallback rule, from the evaluations
     in its ``optimization_results.yaml`` (or ``.json``): no configuration is run again. The
     thresholds are those the sweep answered; ties go to the earlier job."""
-    from enead.tuning.engine import dictionary_answers
+    from enead.tuning.engine import answer_margins, dictionary_answers
 
     path = Path(results)
     data = _results(path)
@@ -187,6 +187,12 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
             fallback=fallback,
         )
         highest = instance["anchors"][1]
+        anchor_job = next((h["job"] for h in done if h["params"] == highest), None)
+        margins = answer_margins(
+            [(h["job"], h["values"]) for h in done],
+            data["objectives"],
+            {t: anchor_job if job is None else job for t, job in answers.items()},
+        )
         instances.append(
             {
                 "overrides": instance["overrides"],
@@ -194,6 +200,7 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
                     str(t): (params[job] if job is not None else highest)
                     for t, job in answers.items()
                 },
+                "margins": {str(t): m for t, m in margins.items()},
             }
         )
     return {"fallback": fallback, "instances": instances}

@@ -95,6 +95,20 @@ def dictionary_answers(
     return result
 
 
+def answer_margins(
+    observations: list[tuple[Any, dict[str, float]]],
+    objectives: dict[str, str],
+    answers: dict[float, Any],
+) -> dict[float, float | None]:
+    """Per threshold, how far its answer's observed quality clears it (negative: a fallback
+    that misses it), in the quality's units and direction; None for an answer not among
+    the observations."""
+    quality = list(objectives)[1]
+    sign = 1.0 if objectives[quality] == "maximize" else -1.0
+    values = {key: v[quality] for key, v in observations}
+    return {t: (sign * (values[key] - t) if key in values else None) for t, key in answers.items()}
+
+
 @dataclass
 class Observation:
     index: int

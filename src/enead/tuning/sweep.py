@@ -27,6 +27,7 @@ from enead.tuning.engine import (
     META_UNCERTAINTIES,
     Instance,
     TuningError,
+    answer_margins,
     meta_prior,
 )
 from enead.tuning.surrogate import DiscreteSpace
@@ -419,6 +420,13 @@ class TuningSweep:
                 {"params": configurations[o.index], "values": o.values} for o in tuner.pareto()
             ],
             "dictionary": {str(t): configurations[i] for t, i in dictionary.items()},
+            # how far each answer's measured quality clears its requirement (< 0: a fallback)
+            "margins": {
+                str(t): m
+                for t, m in answer_margins(
+                    [(o.index, o.values) for o in tuner.history], s.objectives, dictionary
+                ).items()
+            },
         }
 
     def _write(self, results: list[dict[str, Any]]) -> None:
