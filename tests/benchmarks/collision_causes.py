@@ -42,6 +42,8 @@ from omegaconf import OmegaConf
 
 from enead.config import validate_node
 from enead.config.schemas import shared_schema
+from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
+from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.module import load_policy
 from enead.decision.observation import EGO_FEATURES, SLOTS, VEHICLE_FEATURES
@@ -51,7 +53,6 @@ WINDOW_S = 3.0  # the trace kept before each collision
 LANE_CHANGE_S = 2.0
 PERCEPTION_S = 1.0
 MISSED_BY_M = 5.0
-SHIELD_CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches (--shield-only)
 OWN_FRONT = SLOTS.index("own_front")
 _GAP = len(EGO_FEATURES) + OWN_FRONT * len(VEHICLE_FEATURES)  # observation index of its gap
 
@@ -203,11 +204,8 @@ def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str =
     )
     policy, gamma = load_policy(run_dir / "policy.pt"), float(agent.get("gamma", 0.9))
     if shield:
-        from enead.decision.agents.shield import Shielded, ShieldSettings
-
         range_m = shared["world"].sensor.range_m
-        checks = {c: not only or c == only for c in SHIELD_CHECKS}  # both, or the one named
-        settings = ShieldSettings(**checks)
+        settings = ShieldSettings.with_checks([only] if only else SHIELD_CHECKS)
         policy = Shielded(policy, settings, range_m, env_settings.accel_scale_mps2)
     beta_1 = float(agent.get("target_penalty", 0.0))
     collisions, steps, rewards, gaps, episodes = [], 0, [], [], []

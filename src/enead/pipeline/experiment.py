@@ -36,6 +36,7 @@ from omegaconf import OmegaConf
 from enead.config import ConfigError
 from enead.config.schemas import spec
 from enead.decision.agents import AGENTS
+from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
 from enead.decision.env import EnvSettings
 from enead.decision.metrics import aggregate, pooled_nds_per_level, without_scored_boxes
 from enead.pipeline.level_source import ClassifierLoopSettings, ClassifierSourceFactory
@@ -44,7 +45,6 @@ from enead.utils.run import RunContext
 log = logging.getLogger(__name__)
 
 CONFIG_KEY = "end_to_end"
-SHIELD_CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches
 
 
 @dataclass
@@ -110,7 +110,7 @@ def acting_policy(settings: Settings, context: RunContext):
         return policy
     from enead.decision.agents.shield import Shielded, ShieldSettings
 
-    shield = ShieldSettings(**{c: c in checks for c in SHIELD_CHECKS})
+    shield = ShieldSettings.with_checks(checks)
     range_m = context.shared["world"].sensor.range_m
     return Shielded(policy, shield, range_m, settings.env.accel_scale_mps2)
 

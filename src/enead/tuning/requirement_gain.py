@@ -27,9 +27,8 @@ with z_t = (y_t - mu_y) / s_y, y_b = min_p y_p, E[(a - c)^+] = (a - mu_c) Phi(z)
 
 With ``fallback="highest_cost"`` (the paper's literal rule) the answer to an unmet requirement
 is the highest-cost anchor whatever else is evaluated: its loss is B and the second term is
-dropped. The
-candidate's gain is the sum over the requirements. Exact, vectorised over candidates; tested
-against a Monte Carlo estimate that applies the dictionary's own rule
+dropped. The candidate's gain is the sum over the requirements. Exact, vectorised over
+candidates; tested against a Monte Carlo estimate that applies the dictionary's own rule
 (engine.dictionary_answers) to sampled outcomes.
 """
 

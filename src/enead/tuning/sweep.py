@@ -81,6 +81,11 @@ class SweepSettings:
     meta_uncertainty: str = "residual"
     acquisition: str = "ehvi"
 
+    @property
+    def thresholds(self) -> list[float]:
+        """The quality objective's accuracy requirements (what the dictionary answers)."""
+        return [float(t) for t in self.requirements.get(list(self.objectives)[1], [])]
+
     @classmethod
     def of(cls, settings: dict[str, Any], app_config: Any = None) -> SweepSettings:
         space = parse_params(settings.get("params") or {})
@@ -280,7 +285,7 @@ class TuningSweep:
                 sources=list(estimates) if rank else None,
                 meta_uncertainty=s.meta_uncertainty,
                 acquisition_kind=s.acquisition,
-                requirements=[float(t) for t in s.requirements.get(list(s.objectives)[1], [])],
+                requirements=s.thresholds,
                 fallback=s.fallback,
             )
             rng = np.random.default_rng(s.seed + number)
@@ -399,9 +404,7 @@ class TuningSweep:
 
     def _instance_result(self, number, overrides, tuner, history, configurations) -> dict[str, Any]:
         s = self.settings
-        quality = list(s.objectives)[1]
-        thresholds = [float(t) for t in s.requirements.get(quality, [])]
-        dictionary = tuner.dictionary(thresholds, s.fallback) if tuner.history else {}
+        dictionary = tuner.dictionary(s.thresholds, s.fallback) if tuner.history else {}
         return {
             "instance": number,
             "overrides": list(overrides),

@@ -31,6 +31,7 @@ from enead.decision.observation import SLOTS
 _SLOT = {name: i for i, name in enumerate(SLOTS)}
 _SIDE = {0: "left", 2: "right"}  # lane decisions that change lanes
 KEEP = 1
+CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches, one per check
 
 
 @dataclass
@@ -54,6 +55,11 @@ class ShieldSettings:
     )
     longitudinal: bool = spec(True, help="cap the commanded acceleration (IDM's bound)")
     lane_change: bool = spec(True, help="keep the lane where a change is unsafe (MOBIL's check)")
+
+    @classmethod
+    def with_checks(cls, checks) -> ShieldSettings:
+        """The default settings with only ``checks`` (names of CHECKS) switched on."""
+        return cls(**{check: check in checks for check in CHECKS})
 
 
 class Shielded(nn.Module):
