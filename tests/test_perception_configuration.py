@@ -152,6 +152,32 @@ def test_detections_are_shared_and_cached_on_disk(shared, records, tmp_path):
     assert b.vehicle_nds == a.vehicle_nds
 
 
+def test_draws_average_independent_emulator_draws(shared, records, tmp_path):
+    """draws = 3: the mean of three independent emulator draws, draw 0 being the single
+    evaluation's own (same cache key, same numbers), with the mean NDS's standard error;
+    each draw cached under its own key."""
+    zoo = shared["perception"]
+    configuration = Configuration("sparsebev", 2, "linear")
+    single = ConfigurationEvaluator(zoo, DeviceProfile(), records, tmp_path, seed=1)
+    once = single.evaluate(configuration)
+    assert once.draws == 1 and once.vehicle_nds_sem is None
+    three = ConfigurationEvaluator(zoo, DeviceProfile(), records, tmp_path, seed=1, draws=3)
+    per_draw = [three.evaluate_draw(configuration, d) for d in range(3)]
+    assert per_draw[0].summary() == once.summary()
+    nds = [r.vehicle_nds for r in per_draw]
+    assert len(set(nds)) == 3  # independent draws
+    mean = three.evaluate(configuration)
+    assert mean.draws == 3 and mean.frames == once.frames
+    assert mean.vehicle_nds == pytest.approx(np.mean(nds), abs=1e-12)
+    assert mean.map == pytest.approx(np.mean([r.map for r in per_draw]), abs=1e-12)
+    assert mean.vehicle_nds_sem == pytest.approx(np.std(nds, ddof=1) / np.sqrt(3), rel=1e-9)
+    assert mean.flops_per_s == once.flops_per_s  # the cost does not depend on the draw
+    assert three.cache.emulations == 2 * len(records)  # draw 0 came from the disk
+    assert len(list((tmp_path / "detections").glob("*.npz"))) == 3 * len(records)
+    with pytest.raises(ValueError, match="draws = 0"):
+        ConfigurationEvaluator(zoo, DeviceProfile(), records, draws=0)
+
+
 def test_gated_model_runs_the_branch_of_each_condition(shared, records):
     zoo = shared["perception"]
     evaluator = ConfigurationEvaluator(zoo, DeviceProfile(), records)

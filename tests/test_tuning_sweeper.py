@@ -258,11 +258,14 @@ def test_results_are_written_after_each_instance(tmp_path):
 def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_path):
     """NDS 0.8 is out of reach (the toy's best is 0.76): most_accurate answers the best
     configuration evaluated; a finished sweep's dictionary re-derived from its results under
-    either rule, nothing rerun, equals what the sweeper itself writes under that rule."""
+    either rule, nothing rerun, equals what the sweeper itself writes under that rule. Each
+    answer's margin and the standard error the task reported for it are recorded."""
     from enead.tuning.dictionary import main, rederive, tuned_answers
 
     toy = _toy_objectives()
+    sem = _toy_module().nds_sem
     common = [
+        "report_sem=true",
         "hydra.sweeper.method=exhaustive",
         "hydra.sweeper.max_evals=18",
         "hydra.sweeper.instances=[['level=2']]",
@@ -297,6 +300,9 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
         again = rederive(tmp_path / rule / "optimization_results.yaml", rule)["instances"][0]
         for margins in (results["instances"][0]["margins"], again["margins"]):
             assert margins == pytest.approx(want), rule
+        want_sems = {"0.6": sem(*cheapest), "0.8": sem(*unmet)}
+        for sems in (results["instances"][0]["sems"], again["sems"]):
+            assert sems == pytest.approx(want_sems), rule
     # the command line writes the re-derived file; a missing file is named
     out = tmp_path / "again" / "dictionary.yaml"
     results = tmp_path / "highest_cost" / "optimization_results.yaml"
@@ -313,10 +319,14 @@ def test_the_fallback_for_unmet_requirements_and_rederiving_a_dictionary(tmp_pat
         main([str(tmp_path / "nope.yaml"), "--fallback", "most_accurate", "--out", str(out)])
 
 
-def _toy_objectives():
+def _toy_module():
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("toy_tune", APP)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.objectives
+    return module
+
+
+def _toy_objectives():
+    return _toy_module().objectives

@@ -1,6 +1,7 @@
 """A toy Hydra app for the enead_bo sweeper: a 'detector' whose cost and accuracy are known.
 
-``fail_skip`` makes that frame skip fail (an exception), ``nan_skip`` return NaN accuracy.
+``fail_skip`` makes that frame skip fail (an exception), ``nan_skip`` return NaN accuracy;
+``report_sem`` adds the accuracy's standard error (``nds_sem``, :func:`nds_sem`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,11 @@ def objectives(model: str, skip: int, level: int) -> dict[str, float]:
     }
 
 
+def nds_sem(model: str, skip: int) -> float:
+    """The standard error the toy reports for its accuracy (with ``report_sem``)."""
+    return 0.001 * (skip + 1) + 0.01 * (model == "large")
+
+
 def cost_estimate(params: dict, config) -> float:
     return COST[params["model"]] / (params["skip"] + 1)
 
@@ -30,6 +36,8 @@ def main(cfg: DictConfig) -> dict[str, float]:
     values = objectives(cfg.model, cfg.skip, cfg.level)
     if cfg.skip == cfg.nan_skip:
         values["nds"] = float("nan")
+    if cfg.report_sem:
+        values["nds_sem"] = nds_sem(cfg.model, cfg.skip)
     return values
 
 

@@ -82,6 +82,30 @@ class ConfigurationResult:
     ene_p_kwh_per_100km: float
     frames: int
     distance_km: float
+    draws: int = 1  # emulator draws averaged
+    vehicle_nds_sem: float | None = None  # std of the mean over the draws (None: one draw)
+
+    @classmethod
+    def mean_of(cls, results: list[ConfigurationResult]) -> ConfigurationResult:
+        """The mean of one configuration's results over independent emulator draws, with the
+        mean NDS's standard error (sample std over the draws / sqrt(draws))."""
+        if not results:
+            raise ValueError("no draws to average")
+        if len(results) == 1:
+            return results[0]
+        nds = np.array([r.vehicle_nds for r in results])
+        first = results[0]
+        return cls(
+            configuration=first.configuration,
+            vehicle_nds=float(nds.mean()),
+            map=float(np.mean([r.map for r in results])),
+            flops_per_s=float(np.mean([r.flops_per_s for r in results])),
+            ene_p_kwh_per_100km=float(np.mean([r.ene_p_kwh_per_100km for r in results])),
+            frames=first.frames,
+            distance_km=first.distance_km,
+            draws=len(results),
+            vehicle_nds_sem=float(nds.std(ddof=1) / np.sqrt(len(results))),
+        )
 
     @classmethod
     def score(
@@ -121,6 +145,8 @@ class ConfigurationResult:
             "ene_p_kwh_per_100km": self.ene_p_kwh_per_100km,
             "frames": self.frames,
             "distance_km": self.distance_km,
+            "draws": self.draws,
+            "vehicle_nds_sem": self.vehicle_nds_sem,
         }
 
 
@@ -139,9 +165,13 @@ class DetectionCache:
         self.memory_items = memory_items
         self.emulations = 0  # detector runs actually computed (not cached)
 
-    def get(self, model: PerceptionModel, record: ScenarioRecord, clip: Clip) -> Boxes:
+    def get(
+        self, model: PerceptionModel, record: ScenarioRecord, clip: Clip, draw: int = 0
+    ) -> Boxes:
+        """The detections of emulator draw ``draw`` (0: the run's own draw, as ever; draw k
+        > 0: an independent random stream under the same seed)."""
         spec = record.spec
-        key = (
+        key: tuple = (
             model.name,
             emulator_hash(model),
             record.sha256,
@@ -149,6 +179,9 @@ class DetectionCache:
             spec.severity,
             self.seed,
         )
+        stream: tuple = ("detector", model.name, record.sha256)
+        if draw:  # draw 0 keeps the key and the random stream it always had
+            key, stream = (*key, "draw", draw), (*stream, "draw", draw)
         if key in self.memory:
             self.memory.move_to_end(key)
             return self.memory[key]
@@ -166,7 +199,7 @@ class DetectionCache:
                     # unreadable (a truncated npz is a BadZipFile): recompute and rewrite
                     log.warning("cached detections %s are unreadable: recomputing them", path)
                     path.unlink(missing_ok=True)
-        rng = np.random.default_rng(stream_seed(self.seed, "detector", model.name, record.sha256))
+        rng = np.random.default_rng(stream_seed(self.seed, *stream))
         boxes = emulate(clip, spec.condition, spec.severity, model.emulator, rng)
         self.emulations += 1
         if path is not None:
@@ -261,10 +294,13 @@ class ConfigurationEvaluator:
         cache_dir: str | Path | None = None,
         seed: int = 0,
         step_s: float = 0.05,
+        draws: int = 1,
     ) -> None:
         if not records:
             raise ValueError("no scenarios to evaluate on")
-        self.zoo, self.device, self.step_s = zoo, device, step_s
+        if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
+            raise ValueError(f"draws = {draws!r}: give an integer >= 1 (emulator draws averaged)")
+        self.zoo, self.device, self.step_s, self.draws = zoo, device, step_s, draws
         self.records = list(records)
         self.clips = [r.load() for r in self.records]
         empty = [
@@ -297,7 +333,8 @@ class ConfigurationEvaluator:
         for name in sorted({c.model for c in configurations}):  # every detector run, once
             model = self.zoo.model(name)
             for record, clip in zip(self.records, self.clips, strict=True):
-                self.cache.get(self._branch(model, record), record, clip)
+                for draw in range(self.draws):
+                    self.cache.get(self._branch(model, record), record, clip, draw)
         from concurrent.futures import ProcessPoolExecutor
         from multiprocessing import get_context
 
@@ -308,6 +345,7 @@ class ConfigurationEvaluator:
             self.cache.folder.parent,
             self.cache.seed,
             self.step_s,
+            self.draws,
         )
         chunks = [configurations[i::workers] for i in range(workers)]
         with ProcessPoolExecutor(
@@ -323,12 +361,35 @@ class ConfigurationEvaluator:
         return model
 
     def evaluate(self, configuration: Configuration) -> ConfigurationResult:
+        """``configuration``'s result, the mean over the evaluator's ``draws`` emulator draws
+        (with the mean NDS's std where there are several)."""
+        return ConfigurationResult.mean_of(
+            [self.evaluate_draw(configuration, draw) for draw in range(self.draws)]
+        )
+
+    def evaluate_draw(self, configuration: Configuration, draw: int = 0) -> ConfigurationResult:
+        """``configuration``'s result on emulator draw ``draw`` alone."""
+        gts, dets, frames, flops = self.filled(configuration, draw)
+        seconds = sum(clip.frames * self.step_s for clip in self.clips)
+        distance_km = sum(
+            float(np.sum(clip.ego_speed_mps) * self.step_s) / 1000.0 for clip in self.clips
+        )
+        return ConfigurationResult.score(
+            configuration, gts, dets, frames, flops, seconds, distance_km, self.device
+        )
+
+    def filled(
+        self, configuration: Configuration, draw: int = 0
+    ) -> tuple[list[Boxes], list[Boxes], list[int], float]:
+        """Per scenario the ground truth, ``configuration``'s detections on every frame
+        (skipped frames filled) and the frames, from emulator draw ``draw``; and the FLOPs
+        (FP32-equivalent) the configuration spends on them."""
         model = self.zoo.model(configuration.model)
         gts, dets, frames = [], [], []
-        flops, seconds, distance_km = 0.0, 0.0, 0.0
+        flops = 0.0
         for record, clip, gt in zip(self.records, self.clips, self.gt, strict=True):
             branch = self._branch(model, record)
-            detections = self.cache.get(branch, record, clip)
+            detections = self.cache.get(branch, record, clip, draw)
             mask, key_of_frame = key_frames(clip.frames, configuration.skip)
             key = detections.select(mask[detections.frame])
             extra_flops = 0.0
@@ -353,11 +414,7 @@ class ConfigurationEvaluator:
                 )
                 + extra_flops
             )
-            seconds += clip.frames * self.step_s
-            distance_km += float(np.sum(clip.ego_speed_mps) * self.step_s) / 1000.0
-        return ConfigurationResult.score(
-            configuration, gts, dets, frames, flops, seconds, distance_km, self.device
-        )
+        return gts, dets, frames, flops
 
 
 _worker: ConfigurationEvaluator | None = None

@@ -193,6 +193,8 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
             data["objectives"],
             {t: anchor_job if job is None else job for t, job in answers.items()},
         )
+        quality = list(data["objectives"])[1]
+        sems = {h["job"]: h["sems"][quality] for h in done if quality in h.get("sems", {})}
         instances.append(
             {
                 "overrides": instance["overrides"],
@@ -201,6 +203,11 @@ def rederive(results: str | Path, fallback: str) -> dict[str, Any]:
                     for t, job in answers.items()
                 },
                 "margins": {str(t): m for t, m in margins.items()},
+                # the standard error the task reported for each answer (None: not reported)
+                "sems": {
+                    str(t): sems.get(anchor_job if job is None else job)
+                    for t, job in answers.items()
+                },
             }
         )
     return {"fallback": fallback, "instances": instances}

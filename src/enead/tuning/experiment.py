@@ -34,6 +34,11 @@ class Settings:
     skip: int = spec(0, help="knob: frames skipped before the next run", min=0)
     interpolation: str = spec("linear", help="knob: how skipped frames are filled")
     workers: int = spec(2, help="processes generating missing clips", min=0)
+    draws: int = spec(
+        1,
+        help="emulator draws averaged per evaluation (> 1: the NDS's standard error too)",
+        min=1,
+    )
 
 
 def estimated_flops_per_s(params: dict[str, Any], config: Any) -> float:
@@ -90,7 +95,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         knobs.get("skip"),
     )
     evaluator = ConfigurationEvaluator(
-        zoo, context.shared["device"], chosen, cache_dir, context.seed, world.step_s
+        zoo, context.shared["device"], chosen, cache_dir, context.seed, world.step_s, settings.draws
     )
     result = evaluator.evaluate(configuration)
     log.info(

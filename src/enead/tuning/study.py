@@ -114,6 +114,7 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
             cache_dir,
             draws,
             groups["world"].step_s,
+            settings.draws,
         )
         start = time.perf_counter()
         results = evaluator.evaluate_many(
@@ -126,6 +127,8 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
             time.perf_counter() - start,
         )
         table["levels"][str(level)] = [[r.flops_per_s, r.vehicle_nds] for r in results]
+        if settings.draws > 1:  # each configuration's NDS standard error over its draws
+            table.setdefault("sems", {})[str(level)] = [r.vehicle_nds_sem for r in results]
     table["thresholds"] = list(groups["accuracy"].thresholds.values())
     write_json_atomic(path, table)
     return table
@@ -198,10 +201,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.redraws < 0:
         parser.error(f"--redraws {args.redraws}: give 0 or more")
+    if args.draws < 1:
+        parser.error(f"--draws {args.draws}: give 1 or more")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     overrides = SMOKE_OVERRIDES if args.smoke else []
     if args.levels:
         overrides = [*overrides, f"levels.file={args.levels}"]
+    if args.draws > 1:  # one draw keeps the tables' cache keys as they were
+        overrides = [*overrides, f"tune.draws={args.draws}"]
     table = build_table(overrides, args.workers)
     redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
     space = DiscreteSpace.of(table["knobs"])
@@ -377,6 +384,13 @@ def _parser() -> argparse.ArgumentParser:
         help="accuracy requirements (vehicle NDS), comma-separated, each in (0, 1); default: "
         "A1..A8 of conf/accuracy (levels 3-4 meet none of them: give lower ones to see the "
         "transfer where the hard levels have a non-trivial dictionary)",
+    )
+    parser.add_argument(
+        "--draws",
+        type=int,
+        default=1,
+        help="emulator draws averaged per configuration's evaluation (tune.draws; default 1, "
+        "the paper's single evaluation); the redraws then measure the averaged NDS's noise",
     )
     parser.add_argument(
         "--redraws",

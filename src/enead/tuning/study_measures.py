@@ -94,7 +94,9 @@ def draw_noise(tables: list[dict[str, Any]], thresholds: list[float]) -> dict[in
     """How much of the table is the detector emulators' draw: per level, the standard
     deviation of each configuration's NDS over the tables (the same evaluation drawn with
     different seeds; median and max over the configurations), and the share of the
-    exhaustive dictionary's answers (the first table's) that each other draw gives too."""
+    exhaustive dictionary's answers (the first table's) that each other draw gives too; where
+    the tables averaged several draws per evaluation, the first table's standard errors too
+    (median and max)."""
     noise = {}
     for level in tables[0]["levels"]:
         stack = np.array([t["levels"][level] for t in tables])  # (draws, N, 2)
@@ -106,6 +108,9 @@ def draw_noise(tables: list[dict[str, Any]], thresholds: list[float]) -> dict[in
             "max_std": float(spread.max()),
             "answers_kept": float(np.mean(kept)),
         }
+        sems = tables[0].get("sems", {}).get(level)
+        if sems:  # each evaluation's own standard error over the draws it averaged
+            noise[int(level)].update(median_sem=float(np.median(sems)), max_sem=float(np.max(sems)))
     return noise
 
 

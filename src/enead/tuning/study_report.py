@@ -110,11 +110,14 @@ def _noise_lines(noise: dict[int, dict]) -> list[str]:
         "over the draws, and the share of the exhaustive dictionary's answers that "
         "another draw gives too.",
         "",
-        "| level | NDS std over draws, median (max) | exhaustive answers kept |",
-        "|---|---|---|",
+        "| level | NDS std over draws, median (max) | exhaustive answers kept "
+        "| each evaluation's standard error, median (max) |",
+        "|---|---|---|---|",
     ]
     lines += [
-        f"| {level} | {n['median_std']:.4f} ({n['max_std']:.4f}) | {n['answers_kept']:.0%} |"
+        f"| {level} | {n['median_std']:.4f} ({n['max_std']:.4f}) | {n['answers_kept']:.0%} | "
+        + (f"{n['median_sem']:.4f} ({n['max_sem']:.4f})" if "median_sem" in n else "one draw")
+        + " |"
         for level, n in sorted(noise.items())
     ]
     return lines + [

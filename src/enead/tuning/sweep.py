@@ -27,10 +27,10 @@ from enead.tuning.engine import (
     META_UNCERTAINTIES,
     Instance,
     TuningError,
-    answer_margins,
     meta_prior,
 )
 from enead.tuning.surrogate import DiscreteSpace
+from enead.tuning.sweep_results import evaluation_sems, instance_result, write_results
 from enead.utils.progress import Progress
 
 log = logging.getLogger(__name__)
@@ -334,11 +334,10 @@ class TuningSweep:
             progress.total -= max(min(s.max_evals, len(configurations)) - len(history), 0)
             estimates.append(tuner.function_estimate())
             results.append(
-                self._instance_result(number, instance_overrides, tuner, history, configurations)
+                instance_result(s, number, instance_overrides, tuner, history, configurations)
             )
-            self._write(
-                results
-            )  # after every instance: a long sweep's finished levels are readable
+            # after every instance: a long sweep's finished levels are readable
+            write_results(self.sweep_dir, s, self.config, results)
         progress.close()
         return {"instances": results}
 
@@ -388,6 +387,9 @@ class TuningSweep:
             return entry
         values = {name: value.get(name) for name in self.settings.objectives}
         entry.update(status="ok", values=values)
+        sems = evaluation_sems(value, self.settings.objectives)
+        if sems:  # the task's standard errors (<objective>_sem), recorded with the answers
+            entry["sems"] = sems
         return entry
 
     def _record(self, tuner: Instance, entry: dict[str, Any], replay: bool = False) -> None:
@@ -401,90 +403,3 @@ class TuningSweep:
         if not replay:
             log.warning("job %d failed: %s", entry["job"], entry.get("error"))
         tuner.tell_failure(entry["index"])
-
-    def _instance_result(self, number, overrides, tuner, history, configurations) -> dict[str, Any]:
-        s = self.settings
-        dictionary = tuner.dictionary(s.thresholds, s.fallback) if tuner.history else {}
-        return {
-            "instance": number,
-            "overrides": list(overrides),
-            "space_size": len(configurations),
-            "anchors": [configurations[a] for a in s.anchors],
-            "history": [
-                {
-                    "job": e["job"],
-                    "status": e["status"],
-                    "params": configurations[e["index"]],
-                    **({"values": e["values"]} if e["status"] == "ok" else {"error": e["error"]}),
-                }
-                for e in history
-            ],
-            "pareto": [
-                {"params": configurations[o.index], "values": o.values} for o in tuner.pareto()
-            ],
-            "dictionary": {str(t): configurations[i] for t, i in dictionary.items()},
-            # how far each answer's measured quality clears its requirement (< 0: a fallback)
-            "margins": {
-                str(t): m
-                for t, m in answer_margins(
-                    [(o.index, o.values) for o in tuner.history], s.objectives, dictionary
-                ).items()
-            },
-        }
-
-    def _write(self, results: list[dict[str, Any]]) -> None:
-        from omegaconf import OmegaConf
-
-        from enead.utils.run import write_json_atomic
-
-        def plain(x):
-            return json.loads(
-                json.dumps(x, default=lambda v: v.item() if hasattr(v, "item") else str(v))
-            )
-
-        payload = plain(
-            {
-                "method": self.settings.method,
-                "meta": self.settings.meta,
-                "meta_weighting": self.settings.meta_weighting,
-                "meta_uncertainty": self.settings.meta_uncertainty,
-                "acquisition": self.settings.acquisition,
-                "fallback": self.settings.fallback,
-                "objectives": dict(self.settings.objectives),
-                "instances": results,
-            }
-        )
-        for name, data in (
-            ("optimization_results.yaml", payload),
-            (
-                "dictionary.yaml",
-                {
-                    "instances": [
-                        {"overrides": r["overrides"], "dictionary": r["dictionary"]}
-                        for r in payload["instances"]
-                    ]
-                },
-            ),
-        ):
-            tmp = self.sweep_dir / f".{name}.tmp"
-            OmegaConf.save(OmegaConf.create(data), tmp)
-            os.replace(tmp, self.sweep_dir / name)
-        write_json_atomic(self.sweep_dir / "optimization_results.json", payload)
-        # A summary in the shape of a run's metrics.json (EneAD's reproduce reads it).
-        summary = {
-            "experiment": self.config.get("task_name", "sweep"),
-            "seed": self.settings.seed,
-            "smoke": bool(self.config.get("smoke", False)),
-            "method": self.settings.method,
-            "instances": [
-                {
-                    "overrides": r["overrides"],
-                    "evaluations": sum(h["status"] == "ok" for h in r["history"]),
-                    "space_size": r["space_size"],
-                    "failed": sum(h["status"] != "ok" for h in r["history"]),
-                    "dictionary": r["dictionary"],
-                }
-                for r in payload["instances"]
-            ],
-        }
-        write_json_atomic(self.sweep_dir / "metrics.json", summary)

@@ -7,6 +7,7 @@ skip: 0
 level: 1
 fail_skip: -1
 nan_skip: -1
+report_sem: false
 
 hydra:
   sweeper:
