@@ -22,6 +22,7 @@ tune:
   skip: 0
   interpolation: linear
   workers: 2
+  draws: 1              # emulator draws averaged per evaluation (> 1: vehicle_nds_sem too)
 
 hydra:
   sweeper:

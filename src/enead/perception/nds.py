@@ -6,8 +6,9 @@ Two implementations of the same numbers:
   its ``accumulate`` / ``calc_ap`` / ``calc_tp`` (nuscenes-devkit 1.2.0,
   nuscenes/eval/detection/algo.py). It is the reference.
 - :func:`vehicle_metrics` reimplements that algorithm with numpy, vectorised across frames
-  (greedy matching proceeds rank by rank, each rank over every frame at once), and returns the
-  devkit's numbers to 1e-9 (tests/test_nds.py compares them on randomised cases).
+  (the greedy matching a compiled loop over each detection's candidates in its frame,
+  enead.perception.nds_matching), and returns the devkit's numbers to 1e-9
+  (tests/test_nds.py compares them on randomised cases).
 
 The world has vehicles only, while the devkit averages over its 10 classes; EneAD reports the
 mean over the vehicle classes present in the ground truth: "vehicle NDS". Settings are the
@@ -30,6 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+
+from enead.perception.nds_matching import greedy_match, near_pairs, pair_distances
 
 VEHICLE_CLASSES = ("car", "truck", "bus")  # enead.world's class indices 0, 1, 2
 ATTRIBUTES = ("", "vehicle.moving", "vehicle.stopped", "vehicle.parked")  # 0 = no attribute
@@ -126,10 +129,14 @@ class Boxes:
         ``DetectionBox.ego_dist`` (sqrt of the summed squares of the offset from the ego;
         np.hypot rounds differently on the circle). ``origin_xy``: the ego's (x, y) per frame
         when the boxes are in a global frame; None for boxes in the ego frame."""
+        return self.select(self.in_range_mask(origin_xy))
+
+    def in_range_mask(self, origin_xy: NDArray | None = None) -> NDArray:
+        """The rows :meth:`in_range` keeps."""
         dx, dy = self.translation[:, 0], self.translation[:, 1]
         if origin_xy is not None:
             dx, dy = dx - origin_xy[self.frame, 0], dy - origin_xy[self.frame, 1]
-        return self.select(np.sqrt(dx**2 + dy**2) < CLASS_RANGE_M)
+        return np.sqrt(dx**2 + dy**2) < CLASS_RANGE_M
 
 
 def concat_frames(boxes: list[Boxes], frames: list[int]) -> tuple[Boxes, int]:
@@ -238,7 +245,7 @@ def devkit_metrics(
     pred_boxes = _devkit_in_range(to_eval_boxes(detections, frames, True, origin_xy))
     gt = gt.in_range(origin_xy)  # the classes present (the same boxes: tests check it)
     per_class = {}
-    for class_id in np.unique(gt.class_id):
+    for class_id in np.flatnonzero(np.bincount(gt.class_id)):  # np.unique's order, no sort
         name = VEHICLE_CLASSES[int(class_id)]
         ap = {}
         data = {}
@@ -279,88 +286,47 @@ class _Matches:
 
 
 class _Matcher:
-    """The devkit's greedy matching, rank by rank within frames, all frames at once.
-
-    Detections are processed by score, descending, ties by later row first (as the devkit's
-    sorted()[::-1] does); within a frame that is a sequence of ranks, and a rank's detections
-    in different frames never compete, so each rank is one vectorised step. Distances do not
-    depend on the threshold and are computed once for all four.
-    """
+    """The devkit's greedy matching of one class (enead.perception.nds_matching): detections
+    by score, descending, ties by later row first (as the devkit's sorted()[::-1] does), each
+    against the ground truth of its frame. Distances do not depend on the threshold and are
+    computed once for all four."""
 
     def __init__(self, gt: Boxes, det: Boxes, frames: int) -> None:
         self.order = np.lexsort((-np.arange(len(det)), -det.score))
         self.score = det.score[self.order]
-        det_frame = det.frame[self.order]
-        by_frame = np.argsort(det_frame, kind="stable")
-        counts = np.bincount(det_frame, minlength=frames)
-        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        rank = np.empty(len(det), dtype=np.int64)
-        rank[by_frame] = np.arange(len(det)) - np.repeat(starts, counts)
-        gt_counts = np.bincount(gt.frame, minlength=frames)
-        width = int(gt_counts.max()) if len(gt) else 0
-        gt_starts = np.concatenate([[0], np.cumsum(gt_counts)[:-1]])
-        slot = np.arange(len(gt)) - np.repeat(gt_starts, gt_counts)
-        gt_x = np.full((frames, width), np.nan)
-        gt_y = np.full((frames, width), np.nan)
-        gt_x[gt.frame, slot], gt_y[gt.frame, slot] = gt.translation[:, 0], gt.translation[:, 1]
-        self.present = np.zeros((frames, width), dtype=bool)
-        self.present[gt.frame, slot] = True
-        self.gt_row = np.full((frames, width), -1, dtype=np.int64)
-        self.gt_row[gt.frame, slot] = np.arange(len(gt))
-        det_x, det_y = det.translation[self.order, 0], det.translation[self.order, 1]
-        self.steps = []  # per rank: (positions, frames, distances)
-        if len(det) and width:
-            by_rank = np.argsort(rank, kind="stable")
-            bounds = np.searchsorted(rank[by_rank], np.arange(int(rank.max()) + 2))
-            for r in range(int(rank.max()) + 1):
-                at = by_rank[bounds[r] : bounds[r + 1]]
-                f = det_frame[at]
-                dx = det_x[at, None] - gt_x[f]
-                dy = det_y[at, None] - gt_y[f]
-                distance = np.where(self.present[f], _devkit_distance(dx, dy), np.inf)
-                self.steps.append((at, f, distance))
-        self.size = len(det)
+        gt_count = np.bincount(gt.frame, minlength=frames)
+        gt_start = np.concatenate([[0], np.cumsum(gt_count)[:-1]]).astype(np.int64)
+        det_xy = np.ascontiguousarray(det.translation[self.order, :2], dtype=np.float64)
+        gt_xy = np.ascontiguousarray(gt.translation[:, :2], dtype=np.float64)
+        self.distance, self.pair_gt, self.first = pair_distances(
+            det_xy, det.frame[self.order].astype(np.int64), gt_xy, gt_start, gt_count
+        )
+        _devkit_distances(self.distance, self.pair_gt, self.first, det_xy, gt_xy)
+        self.gt_rows = len(gt)
 
     def match(self, threshold: float) -> _Matches:
-        free = self.present.copy()
-        matched = np.zeros(self.size, dtype=bool)
-        gt_index = np.full(self.size, -1, dtype=np.int64)
-        for at, f, distance in self.steps:
-            distance = np.where(free[f], distance, np.inf)
-            best = np.argmin(distance, axis=1)  # the first minimum, as the devkit's strict '<'
-            hit = distance[np.arange(len(at)), best] < threshold
-            matched[at[hit]] = True
-            gt_index[at[hit]] = self.gt_row[f[hit], best[hit]]
-            free[f[hit], best[hit]] = False
+        matched, gt_index = greedy_match(
+            self.distance, self.pair_gt, self.first, self.gt_rows, threshold
+        )
         return _Matches(matched, gt_index, self.score, self.order)
 
 
-# how close (relative) a distance must be to a threshold or to a rival to be recomputed: a
-# few ulps (one ulp of a double is at most 2.2e-16 of the value)
-NEAR = 1e-15
-
-
-def _devkit_distance(dx: NDArray, dy: NDArray) -> NDArray:
-    """Centre distances (rows: detections, columns: ground truth; NaN where none) with the
-    devkit's ``center_distance`` value wherever one ulp could change a match.
+def _devkit_distances(
+    distance: NDArray, pair_gt: NDArray, first: NDArray, det_xy: NDArray, gt_xy: NDArray
+) -> None:
+    """Give the candidate pairs' distances the devkit's ``center_distance`` value wherever
+    one ulp could change a match (in place; ``first``: each detection's first pair).
 
     The devkit takes np.linalg.norm of each 2-vector, a dot product that may round apart
     from sqrt(dx*dx + dy*dy) by an ulp. That decides a match only near one of the four
     thresholds (hit or miss) or near another distance of the same detection (which ground
-    truth is the nearest): those entries are recomputed with np.linalg.norm (a few per
-    evaluation, so the vectorised path keeps its speed)."""
-    distance = np.sqrt(dx * dx + dy * dy)
-    tolerance = NEAR * np.nan_to_num(distance, nan=0.0) + 1e-300
-    near = np.zeros(distance.shape, dtype=bool)
-    for threshold in DIST_THRESHOLDS:
-        near |= np.abs(distance - threshold) <= tolerance
-    if distance.shape[1] > 1:  # a rival within a few ulps: redo the detection's whole row
-        ranked = np.sort(distance, axis=1)  # NaN last
-        gaps = np.diff(ranked, axis=1) <= NEAR * ranked[:, 1:]
-        near |= gaps.any(axis=1)[:, None]
-    for i, j in zip(*np.nonzero(near & np.isfinite(distance)), strict=True):
-        distance[i, j] = np.linalg.norm(np.array([dx[i, j], dy[i, j]]))
-    return distance
+    truth is the nearest): those pairs are recomputed with np.linalg.norm (a few per
+    evaluation, so the compiled path keeps its speed)."""
+    near = np.flatnonzero(near_pairs(distance, first, np.array(DIST_THRESHOLDS)))
+    detection = np.searchsorted(first, near, side="right") - 1
+    for p, i in zip(near, detection, strict=True):
+        offset = det_xy[i] - gt_xy[pair_gt[p]]
+        distance[p] = np.linalg.norm(np.array([offset[0], offset[1]]))
 
 
 def _interp_errors(matches: _Matches, errors: NDArray, confidence: NDArray) -> NDArray:
@@ -434,12 +400,13 @@ def vehicle_metrics(
         and int(detections.frame.max()) >= frames
     ):
         raise ValueError(f"a box names a frame >= frames = {frames}")
-    gt, detections = gt.in_range(origin_xy), detections.in_range(origin_xy)
-    if len(gt) == 0:
+    gt_kept, det_kept = gt.in_range_mask(origin_xy), detections.in_range_mask(origin_xy)
+    if not gt_kept.any():
         raise ValueError("no ground-truth box within 50 m: NDS is undefined")
     per_class = {}
-    for class_id in np.unique(gt.class_id):
-        class_gt = gt.select(gt.class_id == class_id)
-        class_det = detections.select(detections.class_id == class_id)
+    # the classes in range, in np.unique's order; each class's boxes gathered once
+    for class_id in np.flatnonzero(np.bincount(gt.class_id[gt_kept])):
+        class_gt = gt.select(gt_kept & (gt.class_id == class_id))
+        class_det = detections.select(det_kept & (detections.class_id == class_id))
         per_class[VEHICLE_CLASSES[int(class_id)]] = _class_metrics(class_gt, class_det, frames)
     return DetectionMetrics(per_class)
