@@ -157,3 +157,14 @@ def test_a_configuration_outside_the_knob_space_is_refused_before_any_work(tmp_p
         with pytest.raises(ConfigError, match=rf"tune.{next(iter(value))} = .* knob space"):
             check_knobs(Settings(**value), shared["knobs"], shared["perception"])
     check_knobs(Settings(), shared["knobs"], shared["perception"])  # the default is in it
+
+
+def test_the_two_stage_draws_settings_are_refused_by_name_before_any_work():
+    from enead.config import ConfigError
+    from enead.tuning.experiment import Settings, check_draws
+
+    for bad in ({"target_sem": 0.002}, {"target_sem": 0.002, "draws": 8, "max_draws": 4}):
+        with pytest.raises(ConfigError, match=r"tune.target_sem = 0.002 needs tune.draws >= 2"):
+            check_draws(Settings(**bad))
+    check_draws(Settings(target_sem=0.002, draws=4))  # the default max_draws, 32
+    check_draws(Settings(draws=5))  # no target: exactly 5 draws

@@ -178,6 +178,33 @@ def test_draws_average_independent_emulator_draws(shared, records, tmp_path):
         ConfigurationEvaluator(zoo, DeviceProfile(), records, draws=0)
 
 
+def test_target_sem_takes_the_draws_steins_two_stage_rule_asks_for(shared, records, tmp_path):
+    """With target_sem the first ``draws`` are a pilot: its NDS std s sets the total,
+    ceil((s / target)^2) draws, between the pilot's count and max_draws."""
+    zoo = shared["perception"]
+    configuration = Configuration("sparsebev", 1, "linear")
+    plain = ConfigurationEvaluator(zoo, DeviceProfile(), records, tmp_path, seed=2)
+    nds = [plain.evaluate_draw(configuration, d).vehicle_nds for d in range(8)]
+    pilot_std = np.std(nds[:3], ddof=1)
+    for target, want in ((pilot_std / np.sqrt(5.5), 6), (1.0, 3), (pilot_std / 100, 8)):
+        evaluator = ConfigurationEvaluator(
+            zoo, DeviceProfile(), records, tmp_path, seed=2, draws=3, target_sem=target, max_draws=8
+        )
+        result = evaluator.evaluate(configuration)
+        assert result.draws == want, target
+        assert result.vehicle_nds == pytest.approx(np.mean(nds[:want]), abs=1e-12)
+        assert result.vehicle_nds_sem == pytest.approx(
+            np.std(nds[:want], ddof=1) / np.sqrt(want), rel=1e-9
+        )
+    for bad, match in (
+        ({"draws": 1, "target_sem": 0.002}, "at least 2 draws"),
+        ({"draws": 4, "target_sem": 0.002, "max_draws": 3}, "max_draws = 3"),
+        ({"draws": 4, "target_sem": 0.0}, "target_sem = 0.0"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            ConfigurationEvaluator(zoo, DeviceProfile(), records, **bad)
+
+
 def test_gated_model_runs_the_branch_of_each_condition(shared, records):
     zoo = shared["perception"]
     evaluator = ConfigurationEvaluator(zoo, DeviceProfile(), records)

@@ -23,6 +23,9 @@ tune:
   interpolation: linear
   workers: 2
   draws: 1              # emulator draws averaged per evaluation (> 1: vehicle_nds_sem too)
+  target_sem: null      # e.g. 0.002: draws = pilot `draws`, then as many as its std asks
+  max_draws: 32
+  threads: 1            # torch threads for the trajectory predictor
 
 hydra:
   sweeper:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
+import math
 import zipfile
 from collections import OrderedDict
 from dataclasses import asdict, dataclass
@@ -295,12 +296,14 @@ class ConfigurationEvaluator:
         seed: int = 0,
         step_s: float = 0.05,
         draws: int = 1,
+        target_sem: float | None = None,
+        max_draws: int = 32,
     ) -> None:
         if not records:
             raise ValueError("no scenarios to evaluate on")
-        if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
-            raise ValueError(f"draws = {draws!r}: give an integer >= 1 (emulator draws averaged)")
+        _check_draws(draws, target_sem, max_draws)
         self.zoo, self.device, self.step_s, self.draws = zoo, device, step_s, draws
+        self.target_sem, self.max_draws = target_sem, max_draws
         self.records = list(records)
         self.clips = [r.load() for r in self.records]
         empty = [
@@ -346,6 +349,8 @@ class ConfigurationEvaluator:
             self.cache.seed,
             self.step_s,
             self.draws,
+            self.target_sem,
+            self.max_draws,
         )
         chunks = [configurations[i::workers] for i in range(workers)]
         with ProcessPoolExecutor(
@@ -361,11 +366,18 @@ class ConfigurationEvaluator:
         return model
 
     def evaluate(self, configuration: Configuration) -> ConfigurationResult:
-        """``configuration``'s result, the mean over the evaluator's ``draws`` emulator draws
-        (with the mean NDS's std where there are several)."""
-        return ConfigurationResult.mean_of(
-            [self.evaluate_draw(configuration, draw) for draw in range(self.draws)]
-        )
+        """``configuration``'s result, the mean over emulator draws (with the mean NDS's
+        standard error where there are several): ``draws`` of them; with ``target_sem``,
+        Stein's two-stage rule: those ``draws`` are a pilot whose NDS std ``s`` sets the total,
+        ceil((s / target_sem)^2) draws, at least the pilot's and at most ``max_draws``."""
+        results = [self.evaluate_draw(configuration, draw) for draw in range(self.draws)]
+        if self.target_sem is not None:
+            pilot_std = float(np.std([r.vehicle_nds for r in results], ddof=1))
+            total = min(
+                self.max_draws, max(self.draws, math.ceil((pilot_std / self.target_sem) ** 2))
+            )
+            results += [self.evaluate_draw(configuration, d) for d in range(self.draws, total)]
+        return ConfigurationResult.mean_of(results)
 
     def evaluate_draw(self, configuration: Configuration, draw: int = 0) -> ConfigurationResult:
         """``configuration``'s result on emulator draw ``draw`` alone."""
@@ -415,6 +427,24 @@ class ConfigurationEvaluator:
                 + extra_flops
             )
         return gts, dets, frames, flops
+
+
+def _check_draws(draws: Any, target_sem: Any, max_draws: Any) -> None:
+    def integer(value: Any) -> bool:
+        return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+    if not integer(draws) or draws < 1:
+        raise ValueError(f"draws = {draws!r}: give an integer >= 1 (emulator draws averaged)")
+    if target_sem is None:
+        return
+    if not target_sem > 0.0:
+        raise ValueError(f"target_sem = {target_sem!r}: give a standard error > 0, or None")
+    if draws < 2:
+        raise ValueError(
+            f"draws = {draws} with target_sem: the pilot needs at least 2 draws to measure a std"
+        )
+    if not integer(max_draws) or max_draws < draws:
+        raise ValueError(f"max_draws = {max_draws!r}: give an integer >= draws ({draws})")
 
 
 _worker: ConfigurationEvaluator | None = None

@@ -36,7 +36,22 @@ class Settings:
     workers: int = spec(2, help="processes generating missing clips", min=0)
     draws: int = spec(
         1,
-        help="emulator draws averaged per evaluation (> 1: the NDS's standard error too)",
+        help="emulator draws averaged per evaluation (> 1: the NDS's standard error too); "
+        "with target_sem, the pilot draws",
+        min=1,
+    )
+    target_sem: float | None = spec(
+        None,
+        help="NDS standard error aimed at: the pilot's std sets the draws (Stein's two-stage "
+        "rule); null = exactly `draws`",
+        exclusive_min=0.0,
+        max=1.0,
+    )
+    max_draws: int = spec(32, help="most draws one evaluation takes with target_sem", min=1)
+    threads: int = spec(
+        1,
+        help="torch threads for the trajectory predictor (its batches are small: with two "
+        "jobs side by side, 2 threads each took 1.8x the time of 1)",
         min=1,
     )
 
@@ -68,11 +83,27 @@ def check_knobs(settings: Settings, space, zoo) -> None:
         raise ConfigError(f"tune.model = {settings.model!r}: not a zoo model ({list(zoo.models)})")
 
 
+def check_draws(settings: Settings) -> None:
+    """The two-stage rule's settings agree, before any work (a ConfigError naming them)."""
+    if settings.target_sem is not None and (
+        settings.draws < 2 or settings.max_draws < settings.draws
+    ):
+        raise ConfigError(
+            f"tune.target_sem = {settings.target_sem} needs tune.draws >= 2 (the pilot that "
+            f"measures the std) and tune.max_draws >= tune.draws; got tune.draws = "
+            f"{settings.draws}, tune.max_draws = {settings.max_draws}"
+        )
+
+
 def run(context: RunContext, settings: Settings) -> dict[str, Any]:
+    import torch
+
     from enead.perception.configuration import Configuration, ConfigurationEvaluator
     from enead.world.dataset import build_dataset
 
+    torch.set_num_threads(settings.threads)
     check_knobs(settings, context.shared.get("knobs"), context.shared["perception"])
+    check_draws(settings)
     levels_count = context.shared["levels"].count
     if settings.level > levels_count:
         raise ConfigError(f"tune.level = {settings.level}: levels are 1..{levels_count}")
@@ -95,7 +126,15 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         knobs.get("skip"),
     )
     evaluator = ConfigurationEvaluator(
-        zoo, context.shared["device"], chosen, cache_dir, context.seed, world.step_s, settings.draws
+        zoo,
+        context.shared["device"],
+        chosen,
+        cache_dir,
+        context.seed,
+        world.step_s,
+        settings.draws,
+        settings.target_sem,
+        settings.max_draws,
     )
     result = evaluator.evaluate(configuration)
     log.info(

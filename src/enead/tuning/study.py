@@ -115,6 +115,8 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
             draws,
             groups["world"].step_s,
             settings.draws,
+            settings.target_sem,
+            settings.max_draws,
         )
         start = time.perf_counter()
         results = evaluator.evaluate_many(
@@ -203,12 +205,16 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--redraws {args.redraws}: give 0 or more")
     if args.draws < 1:
         parser.error(f"--draws {args.draws}: give 1 or more")
+    if args.target_sem is not None and (args.target_sem <= 0 or args.draws < 2):
+        parser.error(f"--target-sem {args.target_sem}: give a value > 0 and --draws >= 2")
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     overrides = SMOKE_OVERRIDES if args.smoke else []
     if args.levels:
         overrides = [*overrides, f"levels.file={args.levels}"]
     if args.draws > 1:  # one draw keeps the tables' cache keys as they were
         overrides = [*overrides, f"tune.draws={args.draws}"]
+    if args.target_sem is not None:
+        overrides = [*overrides, f"tune.target_sem={args.target_sem}"]
     table = build_table(overrides, args.workers)
     redrawn = [build_table(overrides, args.workers, redraw=k) for k in range(1, args.redraws + 1)]
     space = DiscreteSpace.of(table["knobs"])
@@ -391,6 +397,13 @@ def _parser() -> argparse.ArgumentParser:
         default=1,
         help="emulator draws averaged per configuration's evaluation (tune.draws; default 1, "
         "the paper's single evaluation); the redraws then measure the averaged NDS's noise",
+    )
+    parser.add_argument(
+        "--target-sem",
+        type=float,
+        default=None,
+        help="tune.target_sem: the --draws are a pilot whose std sets each evaluation's "
+        "draws (Stein's two-stage rule, at most tune.max_draws)",
     )
     parser.add_argument(
         "--redraws",
