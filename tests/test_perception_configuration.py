@@ -205,6 +205,30 @@ def test_target_sem_takes_the_draws_steins_two_stage_rule_asks_for(shared, recor
             ConfigurationEvaluator(zoo, DeviceProfile(), records, **bad)
 
 
+def test_the_sweepers_known_cost_is_the_evaluators_flops_count(shared, records):
+    """enead.tuning.experiment.exact_flops_per_s, computed before any run, equals the FLOPs/s
+    the evaluator counts (6 s clips: 120 frames, so skips that do not divide them too), with
+    FP16 counted at the device's weight; a model with condition branches is refused."""
+    from enead.config import ConfigError
+    from enead.tuning.experiment import exact_flops_per_s
+
+    cfg, _ = compose_groups(
+        "perception",
+        "world",
+        "device",
+        overrides=["+experiment=tune", "tune.dataset.duration_s=6.0"],
+    )
+    evaluator = ConfigurationEvaluator(shared["perception"], DeviceProfile(), records)
+    assert {r.load().frames for r in records} == {120}
+    for model in ("sparsebev", "bevfusion_e", "bevfusion_fp16"):
+        for skip in (0, 1, 6, 9):
+            measured = evaluator.evaluate(Configuration(model, skip, "linear")).flops_per_s
+            known = exact_flops_per_s({"tune.model": model, "tune.skip": skip}, cfg)
+            assert known == pytest.approx(measured, rel=1e-12), (model, skip)
+    with pytest.raises(ConfigError, match="'ecofusion' runs a branch per condition"):
+        exact_flops_per_s({"tune.model": "ecofusion", "tune.skip": 0}, cfg)
+
+
 def test_gated_model_runs_the_branch_of_each_condition(shared, records):
     zoo = shared["perception"]
     evaluator = ConfigurationEvaluator(zoo, DeviceProfile(), records)

@@ -124,6 +124,7 @@ def test_too_many_failures_stop_with_a_message(tmp_path):
         ("hydra.sweeper.fallback=cheapest", "fallback = 'cheapest'; allowed"),
         ("hydra.sweeper.meta_uncertainty=wide", "meta_uncertainty = 'wide'; allowed"),
         ("hydra.sweeper.acquisition=ucb", "acquisition = 'ucb'; allowed"),
+        ("hydra.sweeper.known_cost=toy_tune.no_such", "known_cost = 'toy_tune.no_such'"),
         (
             ("hydra.sweeper.acquisition=requirements", "hydra.sweeper.requirements.nds=[]"),
             "give hydra.sweeper.requirements.<quality objective>",
@@ -153,6 +154,44 @@ def test_cost_estimate_finds_the_anchors(tmp_path):
         {"model": "small", "skip": 5},
         {"model": "large", "skip": 0},
     ]
+
+
+def test_known_cost_is_every_configurations_cost_and_reaches_the_results(tmp_path, monkeypatch):
+    """hydra.sweeper.known_cost: the function's value for every configuration of the space
+    (here the toy's own cost, its flops objective exactly); a non-finite value is refused by
+    name; a bo sweep given it runs and records it."""
+    from enead.tuning.engine import TuningError
+    from enead.tuning.sweep import SweepSettings
+
+    monkeypatch.syspath_prepend(str(REPO / "tests" / "apps"))
+    toy = _toy_module()
+    base = {
+        "params": {"model": "choice(small, medium, large)", "skip": "range(0, 6)"},
+        "objectives": {"flops": "minimize", "nds": "maximize"},
+        "anchors": [["model=small", "skip=5"], ["model=large", "skip=0"]],
+    }
+    settings = SweepSettings.of({**base, "known_cost": "toy_tune.cost_estimate"})
+    want = [
+        toy.objectives(c["model"], c["skip"], 1)["flops"] for c in settings.space.configurations()
+    ]
+    assert list(settings.known_costs) == want
+    assert SweepSettings.of(base).known_costs is None  # modelled: the paper's form
+    monkeypatch.setattr(toy, "cost_estimate", lambda params, config: float("nan"), raising=True)
+    import sys
+
+    monkeypatch.setitem(sys.modules, "toy_tune", toy)
+    with pytest.raises(TuningError, match=r"known_cost = 'toy_tune.cost_estimate': not finite"):
+        SweepSettings.of({**base, "known_cost": "toy_tune.cost_estimate"})
+    folder, done = sweep(
+        tmp_path,
+        "hydra.sweeper.known_cost=toy_tune.cost_estimate",
+        "hydra.sweeper.max_evals=5",
+        "hydra.sweeper.instances=[['level=1']]",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    results = yaml.safe_load((folder / "optimization_results.yaml").read_text())
+    assert results["known_cost"] == "toy_tune.cost_estimate"
+    assert len(results["instances"][0]["history"]) == 5
 
 
 def test_tune_experiment_searches_the_paper_knob_space():

@@ -40,6 +40,7 @@ hydra:
     requirements:
       vehicle_nds: ${oc.dict.values:accuracy.thresholds}
     cost_estimate: enead.tuning.experiment.estimated_flops_per_s
+    known_cost: null      # enead.tuning.experiment.exact_flops_per_s: the cost used exactly
     method: bo
     max_evals: 80         # paper: N = 80 (= this space: the dictionary is the exhaustive one)
     batch_size: 1

@@ -68,6 +68,34 @@ def estimated_flops_per_s(params: dict[str, Any], config: Any) -> float:
     return model.cost.gflops_per_run * 1e9 * rate_hz / (int(params["tune.skip"]) + 1)
 
 
+def exact_flops_per_s(params: dict[str, Any], config: Any) -> float:
+    """A configuration's FLOPs per second as the evaluator counts them, before running it (the
+    sweeper's ``known_cost``): the model's FP32-equivalent FLOPs per run times its key frames
+    in a clip of ``tune.dataset.duration_s`` (ceil(frames / (skip + 1)): the first frame is
+    a key frame), over the clip's seconds. Exact for a model without condition branches, but
+    for the trajectory predictor's own FLOPs ('prediction'), which depend on the tracks:
+    4e-8 of the total in the 2026-12-21 tuning table."""
+    from enead.config import validate_node
+    from enead.config.schemas import shared_schema
+    from enead.energy.perception import fp32_equivalent_flops
+
+    zoo = validate_node(config.perception, shared_schema("perception"), "perception")
+    device = validate_node(config.device, shared_schema("device"), "device")
+    model = zoo.model(str(params["tune.model"]))
+    if model.branches:
+        raise ConfigError(
+            f"tune.model = {model.name!r} runs a branch per condition, so its cost depends on "
+            "the scenes: give hydra.sweeper.known_cost only for models without branches"
+        )
+    step_s = float(config.world.step_s)
+    frames = int(round(float(config.tune.dataset.duration_s) / step_s))
+    runs = -(-frames // (int(params["tune.skip"]) + 1))
+    flops = fp32_equivalent_flops(
+        model.cost.gflops_per_run * 1e9 * runs, model.cost.precision, device
+    )
+    return flops / (frames * step_s)
+
+
 def check_knobs(settings: Settings, space, zoo) -> None:
     """The configuration's knob values against the knob space (conf/knobs) and the zoo,
     before any work: a ConfigError naming the key and what is allowed."""

@@ -80,6 +80,8 @@ class SweepSettings:
     fallback: str = "most_accurate"
     meta_uncertainty: str = "residual"
     acquisition: str = "ehvi"
+    known_cost: str | None = None  # dotted path of the cost objective's exact function
+    known_costs: Any = None  # its value per configuration (space order), or None
 
     @property
     def thresholds(self) -> list[float]:
@@ -132,7 +134,21 @@ class SweepSettings:
             acquisition=cls._acquisition(
                 settings.get("acquisition", "ehvi"), requirements.get(list(objectives)[1])
             ),
+            known_cost=settings.get("known_cost"),
+            known_costs=cls._known_costs(space, settings.get("known_cost"), app_config),
         )
+
+    @staticmethod
+    def _known_costs(space: DiscreteSpace, path: Any, app_config: Any) -> Any:
+        """Every configuration's cost from ``hydra.sweeper.known_cost`` (None: modelled)."""
+        if path is None:
+            return None
+        function = _function("known_cost", path)
+        costs = np.array([float(function(c, app_config)) for c in space.configurations()])
+        if not np.all(np.isfinite(costs)):
+            bad = space.configurations()[int(np.flatnonzero(~np.isfinite(costs))[0])]
+            raise TuningError(f"hydra.sweeper.known_cost = {path!r}: not finite for {bad}")
+        return costs
 
     @staticmethod
     def _fallback(value: Any) -> str:
@@ -199,13 +215,18 @@ class SweepSettings:
             return indices[0], indices[1]
         if estimate is None:
             raise TuningError("hydra.sweeper: give anchors or cost_estimate")
-        module, _, name = str(estimate).rpartition(".")
-        try:
-            function = getattr(importlib.import_module(module), name)
-        except (ImportError, AttributeError, ValueError) as error:
-            raise TuningError(f"hydra.sweeper.cost_estimate = {estimate!r}: {error}") from None
+        function = _function("cost_estimate", estimate)
         costs = np.array([float(function(c, app_config)) for c in space.configurations()])
         return int(np.argmin(costs)), int(np.argmax(costs))
+
+
+def _function(key: str, path: Any) -> Any:
+    """The function named by ``hydra.sweeper.<key>`` (a dotted path), or a TuningError."""
+    module, _, name = str(path).rpartition(".")
+    try:
+        return getattr(importlib.import_module(module), name)
+    except (ImportError, AttributeError, ValueError) as error:
+        raise TuningError(f"hydra.sweeper.{key} = {path!r}: {error}") from None
 
 
 class Journal:
@@ -287,6 +308,7 @@ class TuningSweep:
                 acquisition_kind=s.acquisition,
                 requirements=s.thresholds,
                 fallback=s.fallback,
+                known_cost=s.known_costs if s.method == "bo" else None,
             )
             rng = np.random.default_rng(s.seed + number)
             rest = [i for i in rng.permutation(len(configurations)) if i not in s.anchors]

@@ -90,6 +90,7 @@ def write_results(
             "meta_weighting": settings.meta_weighting,
             "meta_uncertainty": settings.meta_uncertainty,
             "acquisition": settings.acquisition,
+            "known_cost": settings.known_cost,
             "fallback": settings.fallback,
             "objectives": dict(settings.objectives),
             "instances": results,

@@ -28,6 +28,9 @@ class EneadBOSweeperConf:
     # [[lowest-computation overrides], [highest-computation overrides]], or cost_estimate:
     anchors: Any = None
     cost_estimate: Any = None  # dotted path of function(params, app config) -> estimated cost
+    # dotted path of function(params, app config) -> the cost objective's exact value: bo then
+    # uses it instead of modelling the cost (null: modelled, the paper's form)
+    known_cost: Any = None
     method: str = "bo"  # bo | heuristic | rl | random | exhaustive
     # bo's acquisition: ehvi (the paper's) | requirements (the expected reduction of the
     # dictionary's loss over `requirements`; enead.tuning.requirement_gain)
