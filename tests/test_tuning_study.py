@@ -16,6 +16,7 @@ from enead.tuning.study_measures import (
     normalised_cc,
     tolerant_costs,
 )
+from enead.tuning.study_report import _noise_lines
 from enead.tuning.surrogate import DiscreteSpace
 
 
@@ -143,6 +144,11 @@ def test_draw_noise_measures_the_spread_and_the_answers_another_draw_keeps():
     assert noise["max_std"] == pytest.approx(0.06 / np.sqrt(2))
     assert noise["median_std"] == 0.0
     assert noise["answers_kept"] == 0.5  # 0.75 keeps 5, 0.6 changes from 3 to 2
+    assert "median_sem" not in noise  # one draw per evaluation: no standard error of its own
+    first["sems"] = {"1": [0.001, 0.002, 0.003, 0.004, 0.005, 0.02]}  # a --draws table
+    averaged = draw_noise([first, second], [0.6, 0.75])[1]
+    assert averaged["median_sem"] == pytest.approx(0.0035) and averaged["max_sem"] == 0.02
+    assert _noise_lines({1: averaged})[-4].endswith("| 0.0035 (0.0200) |")
 
 
 def test_the_curve_reading_is_the_first_count_within_five_percent_of_the_floor():
