@@ -148,7 +148,9 @@ def test_draw_noise_measures_the_spread_and_the_answers_another_draw_keeps():
     first["sems"] = {"1": [0.001, 0.002, 0.003, 0.004, 0.005, 0.02]}  # a --draws table
     averaged = draw_noise([first, second], [0.6, 0.75])[1]
     assert averaged["median_sem"] == pytest.approx(0.0035) and averaged["max_sem"] == 0.02
-    assert _noise_lines({1: averaged})[-4].endswith("| 0.0035 (0.0200) |")
+    lines = _noise_lines({1: averaged})
+    assert any(line.startswith("| 1 |") and line.endswith("| 0.0035 (0.0200) |") for line in lines)
+    assert any("mean over several emulator draws" in line for line in lines)
 
 
 def test_the_curve_reading_is_the_first_count_within_five_percent_of_the_floor():

@@ -120,6 +120,13 @@ def _noise_lines(noise: dict[int, dict]) -> list[str]:
         + " |"
         for level, n in sorted(noise.items())
     ]
+    if any("median_sem" in n for n in noise.values()):
+        lines += [
+            "",
+            "Each evaluation is the mean over several emulator draws (the command's --draws); "
+            "its standard error is the std over those draws / sqrt(draws). The std over "
+            "draws then compares whole averaged tables.",
+        ]
     return lines + [
         "",
         "Within the noise: evaluations until every answer costs no more than the "
