@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
+import yaml
 
 from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
 
@@ -33,6 +34,10 @@ def test_the_whole_pipeline_runs_hands_on_its_outputs_caches_and_reports(tmp_pat
     assert len(by_level) == 2  # +smoke=ci tunes two levels
     for knobs in by_level:
         Configuration.from_knobs(knobs, zoo)
+    # each answer with the standard error of its NDS over the emulator draws it averaged
+    results = yaml.safe_load((run / "tuning" / "optimization_results.yaml").read_text())
+    for instance in results["instances"]:
+        assert all(isinstance(sem, float) and sem >= 0 for sem in instance["sems"].values())
     # ... the decision stage drove each test route with its level's answer from it
     for agent in ("enead", "rpdqn"):
         decision = json.loads((run / "decision" / agent / "metrics.json").read_text())

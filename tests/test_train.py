@@ -140,6 +140,8 @@ def test_sweep_metric_lookup_names_what_is_missing():
         lookup_metric({"loads": {"a": {"dr": 1.0}}}, "loads.x.dr")
     with pytest.raises(TypeError, match="not a number"):
         lookup_metric({"name": "abc"}, "name")
+    # a null is passed on (a single draw's standard error): the sweeper judges it
+    assert lookup_metric({"tune": {"vehicle_nds_sem": None}}, "tune.vehicle_nds_sem") is None
 
 
 def _child_processes_in_a_job() -> tuple[str | None, int, int | None]:

@@ -10,7 +10,7 @@ defaults:
 
 task_name: tune
 task: enead.tuning.experiment
-sweep_metrics: [flops_per_s, vehicle_nds, ene_p_kwh_per_100km]
+sweep_metrics: [flops_per_s, vehicle_nds, ene_p_kwh_per_100km, vehicle_nds_sem]  # _sem: the sweeper records it
 
 tune:
   dataset:              # the scenario dataset (same as +experiment=scenarios: shared cache)

@@ -90,8 +90,16 @@ STAGES = (
         # two configurations per proposal, evaluated by two joblib workers: the jobs are
         # single-threaded, and with max_evals = the whole space the dictionary is the
         # exhaustive one whatever the order (batch 1 left one core idle for ~10 minutes);
-        # the clips exist already (scenarios stage), so no generating pool in the workers
-        overrides=("hydra/launcher=local", "hydra.sweeper.batch_size=2", "tune.workers=0"),
+        # the clips exist already (scenarios stage), so no generating pool in the workers;
+        # each configuration's NDS averaged over emulator draws until its standard error is
+        # about 0.002 (Stein's two-stage rule from 4 draws: #26 item 3, docs/tuning.md)
+        overrides=(
+            "hydra/launcher=local",
+            "hydra.sweeper.batch_size=2",
+            "tune.workers=0",
+            "tune.draws=4",
+            "tune.target_sem=0.002",
+        ),
         inputs=(LEVELS,),
     ),
     Stage(

@@ -135,8 +135,10 @@ def write_json_atomic(path: Path, data: Any) -> None:
         os.fsync(handle.fileno())
 
 
-def lookup_metric(metrics: dict[str, Any], dotted: str) -> float:
-    """The value at ``dotted`` (for example ``loads.bevfusion_20hz.dr_km_per_kwh``)."""
+def lookup_metric(metrics: dict[str, Any], dotted: str) -> float | None:
+    """The value at ``dotted`` (for example ``loads.bevfusion_20hz.dr_km_per_kwh``); a null
+    there is returned as None (a figure the run did not measure, such as the standard error
+    of a single draw), for the sweeper to judge."""
     node: Any = metrics
     for part in dotted.split("."):
         if not isinstance(node, dict) or part not in node:
@@ -146,6 +148,8 @@ def lookup_metric(metrics: dict[str, Any], dotted: str) -> float:
                 f"there: {available})"
             )
         node = node[part]
+    if node is None:
+        return None
     if isinstance(node, bool) or not isinstance(node, int | float):
         raise TypeError(f"sweep metric {dotted!r} is {node!r}, not a number")
     return float(node)
