@@ -100,6 +100,9 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
     identity = [[r.sha256 for r in records], levels.data["kind_levels"], knobs, cfg.seed, overrides]
     if redraw:  # the run's own draws keep the key they always had
         identity.append({"redraw": redraw})
+    if settings.draws > 1 or settings.target_sem is not None:  # the composed evaluation's
+        # draws, not only the overrides that name them (a changed default must not hit)
+        identity.append({"draws": [settings.draws, settings.target_sem, settings.max_draws]})
     key = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
     path = cache_dir / "tuning_tables" / f"{key}.json"
     if path.is_file():
