@@ -7,7 +7,7 @@ import csv
 import numpy as np
 import pytest
 
-from enead.tuning.study import main, replay
+from enead.tuning.study import main, replay, table_key
 from enead.tuning.study_measures import (
     curve_reach,
     draw_noise,
@@ -161,3 +161,25 @@ def test_the_curve_reading_is_the_first_count_within_five_percent_of_the_floor()
     assert curve_reach(seeds, 0.2) == 4  # the third point, at 4 evaluations
     assert curve_reach(seeds, 0.15) == 5
     assert curve_reach(seeds, 0.1) is None
+
+
+def test_a_tables_key_follows_the_composed_draws_not_only_the_overrides():
+    """The same overrides with another evaluation (a changed tune.draws default) must not
+    hit the old table; one draw of the run's own seed keeps the key it always had."""
+    import hashlib
+    import json
+
+    from enead.tuning.experiment import Settings
+
+    identity = [["abc"], {"k": 1}, {"skip": [0, 1]}, 0, []]
+    old = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
+    assert table_key(identity, 0, Settings()) == old  # the pre-draws key
+    keys = {
+        table_key(identity, 0, Settings(draws=16)),
+        table_key(identity, 0, Settings(draws=4, target_sem=0.002)),
+        table_key(identity, 0, Settings(draws=4, target_sem=0.002, max_draws=8)),
+        table_key(identity, 1, Settings()),
+        old,
+    }
+    assert len(keys) == 5
+    assert identity == [["abc"], {"k": 1}, {"skip": [0, 1]}, 0, []]  # not changed in place

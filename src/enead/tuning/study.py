@@ -54,6 +54,19 @@ from enead.tuning.surrogate import DiscreteSpace
 log = logging.getLogger(__name__)
 
 
+def table_key(identity: list[Any], redraw: int, settings: Any) -> str:
+    """The cache key of a table: its inputs (``identity``), the redraw and the composed
+    evaluation's draws (not only the overrides that name them, so that a changed default
+    cannot hit an old table); a single-draw table of the run's own draws keeps the key it
+    always had."""
+    identity = list(identity)
+    if redraw:
+        identity.append({"redraw": redraw})
+    if settings.draws > 1 or settings.target_sem is not None:
+        identity.append({"draws": [settings.draws, settings.target_sem, settings.max_draws]})
+    return hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
+
+
 def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str, Any]:
     """Every configuration on every level: {space, levels: {level: [[flops_per_s, nds]...]}}.
 
@@ -98,12 +111,7 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
     configurations = space.configurations()
     draws = cfg.seed + redraw
     identity = [[r.sha256 for r in records], levels.data["kind_levels"], knobs, cfg.seed, overrides]
-    if redraw:  # the run's own draws keep the key they always had
-        identity.append({"redraw": redraw})
-    if settings.draws > 1 or settings.target_sem is not None:  # the composed evaluation's
-        # draws, not only the overrides that name them (a changed default must not hit)
-        identity.append({"draws": [settings.draws, settings.target_sem, settings.max_draws]})
-    key = hashlib.sha256(json.dumps(identity).encode()).hexdigest()[:16]
+    key = table_key(identity, redraw, settings)
     path = cache_dir / "tuning_tables" / f"{key}.json"
     if path.is_file():
         return json.loads(path.read_text())
