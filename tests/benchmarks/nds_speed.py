@@ -1,6 +1,7 @@
 """Vehicle NDS's run time on the tuning's own inputs, for comparing two versions of the code.
 
     PYTHONPATH=<tree>/src .venv/bin/python tests/benchmarks/nds_speed.py [repeats]
+    .venv/bin/python tests/benchmarks/nds_speed.py --profile
 
 Times ``vehicle_metrics`` on the detections the tuning evaluates (the tuning dataset's level-1
 training scenarios, BEVFusion-e every frame and every 4th frame linearly filled; draw 0 from
@@ -8,6 +9,7 @@ the detection cache, built when missing) and on the NDS benchmark's synthetic ca
 (tests/benchmarks/test_bench_nds.py: 4,000 frames x 15 boxes). Prints the median of
 ``repeats`` runs (default 5) and a digest of the metrics, so that two trees run one after the
 other in the same minutes give a ratio and show the same numbers (docs/performance.md).
+``--profile``: cProfile of three calls on the first tuning case, by internal time.
 """
 
 from __future__ import annotations
@@ -20,41 +22,17 @@ from pathlib import Path
 
 import numpy as np
 
-from enead.config import compose_groups
-from enead.config.validate import validate_node
-from enead.perception.configuration import Configuration, ConfigurationEvaluator
-from enead.perception.levels import levels_for
+from enead.perception.configuration import Configuration
 from enead.perception.nds import concat_frames, vehicle_metrics
-from enead.tuning.experiment import Settings, level_scenarios
-from enead.world.dataset import build_dataset
+from enead.tuning.experiment import TuningInputs
 
 sys.path.insert(0, str(Path(__file__).parent))
 from test_bench_nds import case  # noqa: E402
 
 
 def tuning_cases() -> list[tuple]:
-    cfg, groups = compose_groups(
-        "world", "energy", "perception", "device", "knobs", "levels", overrides=["+experiment=tune"]
-    )
-    settings = validate_node(cfg.tune, Settings, "tune")
-    cache_dir = Path(cfg.paths.cache_dir)
-    dataset, _ = build_dataset(
-        groups["world"], settings.dataset, cfg.seed, groups["energy"], cache_dir, workers=2
-    )
-    records = list(dataset)
-    levels = levels_for(
-        records,
-        groups["perception"],
-        groups["levels"],
-        cfg.seed,
-        groups["world"].step_s,
-        cache_dir,
-        "the NDS speed script",
-    )
-    chosen = level_scenarios(records, levels, 1, settings.split)
-    evaluator = ConfigurationEvaluator(
-        groups["perception"], groups["device"], chosen, cache_dir, cfg.seed, groups["world"].step_s
-    )
+    inputs = TuningInputs.compose([], workers=2, purpose="the NDS speed script")
+    evaluator = inputs.evaluator(1)
     cases = []
     for skip in (0, 3):
         configuration = Configuration("bevfusion_e", skip, "linear")
@@ -82,5 +60,22 @@ def main(repeats: int) -> None:
         )
 
 
+def profile() -> None:
+    import cProfile
+    import pstats
+
+    _, gt, det, frames = tuning_cases()[0]
+    vehicle_metrics(gt, det, frames)
+    profiler = cProfile.Profile()
+    profiler.enable()
+    for _ in range(3):
+        vehicle_metrics(gt, det, frames)
+    profiler.disable()
+    pstats.Stats(profiler).sort_stats("tottime").print_stats(15)
+
+
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5)
+    if sys.argv[1:] == ["--profile"]:
+        profile()
+    else:
+        main(int(sys.argv[1]) if len(sys.argv) > 1 else 5)

@@ -15,17 +15,12 @@ from __future__ import annotations
 
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-from enead.config import compose_groups
-from enead.config.validate import validate_node
 from enead.perception.configuration import Configuration, ConfigurationEvaluator
-from enead.perception.levels import levels_for
 from enead.perception.nds import MEAN_AP_WEIGHT, TP_METRICS, concat_frames, vehicle_metrics
-from enead.tuning.experiment import Settings, level_scenarios
-from enead.world.dataset import build_dataset
+from enead.tuning.experiment import TuningInputs
 
 TARGET_STD = 0.002
 CONFIGURATIONS = (
@@ -57,38 +52,13 @@ def parts(
 
 
 def main(draws: int, chosen_levels: list[int]) -> None:
-    cfg, groups = compose_groups(
-        "world", "energy", "perception", "device", "knobs", "levels", overrides=["+experiment=tune"]
-    )
-    settings = validate_node(cfg.tune, Settings, "tune")
-    cache_dir = Path(cfg.paths.cache_dir)
-    dataset, _ = build_dataset(
-        groups["world"], settings.dataset, cfg.seed, groups["energy"], cache_dir, workers=2
-    )
-    records = list(dataset)
-    levels = levels_for(
-        records,
-        groups["perception"],
-        groups["levels"],
-        cfg.seed,
-        groups["world"].step_s,
-        cache_dir,
-        "the draw-noise script",
-    )
+    inputs = TuningInputs.compose([], workers=2, purpose="the draw-noise script")
     start = time.perf_counter()
-    for level in chosen_levels or range(1, levels.count + 1):
-        chosen = level_scenarios(records, levels, level, settings.split)
-        print(f"\nlevel {level}: {len(chosen)} scenarios")
-        evaluator = ConfigurationEvaluator(
-            groups["perception"],
-            groups["device"],
-            chosen,
-            cache_dir,
-            cfg.seed,
-            groups["world"].step_s,
-        )
+    for level in chosen_levels or range(1, inputs.levels.count + 1):
+        evaluator = inputs.evaluator(level)  # one draw: this script draws them one by one
+        print(f"\nlevel {level}: {len(evaluator.records)} scenarios")
         for knobs in CONFIGURATIONS:
-            configuration = Configuration.from_knobs(knobs, groups["perception"])
+            configuration = Configuration.from_knobs(knobs, inputs.groups["perception"])
             rows = [parts(evaluator, configuration, draw) for draw in range(draws)]
             names = list(rows[0])
             table = np.array([[r.get(k, np.nan) for k in names] for r in rows])

@@ -312,6 +312,11 @@ class ConfigurationEvaluator:
         if empty:
             raise ValueError(f"scenarios {empty} have no frames")
         self.gt = [ground_truth(c) for c in self.clips]
+        # what every evaluation scores over: the scenarios' seconds and distance
+        self.seconds = sum(clip.frames * step_s for clip in self.clips)
+        self.distance_km = sum(
+            float(np.sum(clip.ego_speed_mps) * step_s) / 1000.0 for clip in self.clips
+        )
         self.cache = DetectionCache(cache_dir, seed)
         from enead.perception.prediction import trained_predictor
 
@@ -382,12 +387,8 @@ class ConfigurationEvaluator:
     def evaluate_draw(self, configuration: Configuration, draw: int = 0) -> ConfigurationResult:
         """``configuration``'s result on emulator draw ``draw`` alone."""
         gts, dets, frames, flops = self.filled(configuration, draw)
-        seconds = sum(clip.frames * self.step_s for clip in self.clips)
-        distance_km = sum(
-            float(np.sum(clip.ego_speed_mps) * self.step_s) / 1000.0 for clip in self.clips
-        )
         return ConfigurationResult.score(
-            configuration, gts, dets, frames, flops, seconds, distance_km, self.device
+            configuration, gts, dets, frames, flops, self.seconds, self.distance_km, self.device
         )
 
     def filled(

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from enead.config import ConfigError
@@ -51,7 +52,8 @@ class Settings:
     threads: int = spec(
         1,
         help="torch threads for the trajectory predictor (its batches are small: with two "
-        "jobs side by side, 2 threads each took 1.8x the time of 1)",
+        "jobs side by side, 2 threads each took 2.0-2.3x the time of 1: "
+        "tests/benchmarks/predictor_threads.py)",
         min=1,
     )
 
@@ -205,3 +207,72 @@ def level_scenarios(records, levels, level: int, split: str) -> list:
             f"(levels from {levels.path})"
         )
     return chosen
+
+
+@dataclass
+class TuningInputs:
+    """What ``+experiment=tune`` evaluates on, outside Hydra (the study and the analyses):
+    its composed config and shared groups, the validated settings, the scenario dataset and
+    the levels cut from it."""
+
+    cfg: Any
+    groups: dict[str, Any]
+    settings: Settings
+    cache_dir: Path
+    records: list
+    levels: Any
+
+    @classmethod
+    def compose(cls, overrides: list[str], workers: int, purpose: str) -> TuningInputs:
+        """``+experiment=tune`` with ``overrides``: the dataset built or reused (``workers``
+        processes) and its levels (``purpose`` names the caller in the levels' messages)."""
+        from enead.config import compose_groups
+        from enead.config.validate import validate_node
+        from enead.perception.levels import levels_for
+        from enead.world.dataset import build_dataset
+
+        cfg, groups = compose_groups(
+            "world",
+            "energy",
+            "perception",
+            "device",
+            "knobs",
+            "accuracy",
+            "levels",
+            overrides=["+experiment=tune", *overrides],
+        )
+        settings = validate_node(cfg.tune, Settings, "tune")
+        cache_dir = Path(cfg.paths.cache_dir)
+        world = groups["world"]
+        dataset, _ = build_dataset(
+            world, settings.dataset, cfg.seed, groups["energy"], cache_dir, workers=workers
+        )
+        records = list(dataset)
+        levels = levels_for(
+            records,
+            groups["perception"],
+            groups["levels"],
+            cfg.seed,
+            world.step_s,
+            cache_dir,
+            purpose,
+        )
+        return cls(cfg, groups, settings, cache_dir, records, levels)
+
+    def evaluator(self, level: int, seed: int | None = None):
+        """A ConfigurationEvaluator on ``level``'s scenarios of the tuned split, drawing as
+        the settings say (``seed``: the detector draws' seed, default the run's)."""
+        from enead.perception.configuration import ConfigurationEvaluator
+
+        s = self.settings
+        return ConfigurationEvaluator(
+            self.groups["perception"],
+            self.groups["device"],
+            level_scenarios(self.records, self.levels, level, s.split),
+            self.cache_dir,
+            self.cfg.seed if seed is None else seed,
+            self.groups["world"].step_s,
+            s.draws,
+            s.target_sem,
+            s.max_draws,
+        )

@@ -73,62 +73,27 @@ def build_table(overrides: list[str], workers: int, redraw: int = 0) -> dict[str
     ``redraw`` > 0 seeds the detector emulators' random draws with the run's seed + redraw
     (the scenarios and their levels stay the run's): the same evaluation drawn anew, which
     measures how much of a configuration's NDS is the draw."""
-    from enead.config import compose_groups
-    from enead.config.validate import validate_node
-    from enead.perception.configuration import Configuration, ConfigurationEvaluator
-    from enead.perception.levels import levels_for
-    from enead.tuning.experiment import Settings, level_scenarios
+    from enead.perception.configuration import Configuration
+    from enead.tuning.experiment import TuningInputs
     from enead.utils.run import write_json_atomic
-    from enead.world.dataset import build_dataset
 
-    cfg, groups = compose_groups(
-        "world",
-        "energy",
-        "perception",
-        "device",
-        "knobs",
-        "accuracy",
-        "levels",
-        overrides=["+experiment=tune", *overrides],
-    )
-    settings = validate_node(cfg.tune, Settings, "tune")
-    cache_dir = Path(cfg.paths.cache_dir)
-    dataset, _ = build_dataset(
-        groups["world"], settings.dataset, cfg.seed, groups["energy"], cache_dir, workers=workers
-    )
-    records = list(dataset)
-    levels = levels_for(
-        records,
-        groups["perception"],
-        groups["levels"],
-        cfg.seed,
-        groups["world"].step_s,
-        cache_dir,
-        "the tuning study",
-    )
+    inputs = TuningInputs.compose(overrides, workers, "the tuning study")
+    cfg, groups, settings = inputs.cfg, inputs.groups, inputs.settings
     knobs = dict(groups["knobs"].knobs)
-    space = DiscreteSpace.of(knobs)
-    configurations = space.configurations()
-    draws = cfg.seed + redraw
-    identity = [[r.sha256 for r in records], levels.data["kind_levels"], knobs, cfg.seed, overrides]
-    key = table_key(identity, redraw, settings)
-    path = cache_dir / "tuning_tables" / f"{key}.json"
+    configurations = DiscreteSpace.of(knobs).configurations()
+    identity = [
+        [r.sha256 for r in inputs.records],
+        inputs.levels.data["kind_levels"],
+        knobs,
+        cfg.seed,
+        overrides,
+    ]
+    path = inputs.cache_dir / "tuning_tables" / f"{table_key(identity, redraw, settings)}.json"
     if path.is_file():
         return json.loads(path.read_text())
     table: dict[str, Any] = {"knobs": knobs, "levels": {}}
-    for level in range(1, levels.count + 1):
-        chosen = level_scenarios(records, levels, level, settings.split)
-        evaluator = ConfigurationEvaluator(
-            groups["perception"],
-            groups["device"],
-            chosen,
-            cache_dir,
-            draws,
-            groups["world"].step_s,
-            settings.draws,
-            settings.target_sem,
-            settings.max_draws,
-        )
+    for level in range(1, inputs.levels.count + 1):
+        evaluator = inputs.evaluator(level, seed=cfg.seed + redraw)
         start = time.perf_counter()
         results = evaluator.evaluate_many(
             [Configuration.from_knobs(c, groups["perception"]) for c in configurations], workers
