@@ -122,8 +122,31 @@ def test_a_foreign_env_warms_up_on_random_actions_and_then_learns():
     module = train({"name": "enead", "target_penalty": 0.4}, frames=400, warmup=300)
     assert type(module.acting.rule).__name__ == "RandomPolicy"
     assert module.frames >= 400 and module.updates > 0  # it learns on after the warm-up
-    with pytest.raises(ValueError, match=r"decision.agent.warmup: the rule driver reads"):
+    with pytest.raises(ValueError, match=r"decision.agent.warmup: the rule driver .* none"):
         toy_module({"name": "enead", "warmup": "rule"}, warmup_frames=10)
+    driving_rule = RuleDriver(RuleSettings(), range_m=50.0, accel_scale_mps2=3.0)
+    with pytest.raises(ValueError, match=r"decision.agent.warmup: the rule driver reads"):
+        toy_module({"name": "enead", "warmup": "rule"}, warmup_frames=10, rule_driver=driving_rule)
+
+
+def test_the_agent_takes_its_rule_driver_from_the_env_and_no_driving_scales():
+    """The constructor has no driving arguments: the driving experiment builds the rule
+    driver (its sensor range and acceleration scale) and the agent warms up with that very
+    object; `auto` on the driving env is the rule driver, random without one."""
+    import inspect
+
+    from enead.decision.module import DecisionModule
+
+    names = set(inspect.signature(DecisionModule.__init__).parameters)
+    assert not names & {"range_m", "accel_scale_mps2"}
+    rule = RuleDriver(RuleSettings(), range_m=60.0, accel_scale_mps2=2.0)
+    sizes = dict(total_frames=0, frames_per_batch=1, updates_per_frame=0.0, learn_start=1)
+    module = DecisionModule(
+        {"name": "enead"}, 25, 3, 2, warmup_frames=10, rule_driver=rule, **sizes
+    )
+    assert module.acting.rule is rule
+    module = DecisionModule({"name": "enead"}, 25, 3, 2, warmup_frames=10, **sizes)
+    assert type(module.acting.rule).__name__ == "RandomPolicy"
 
 
 def test_transitions_carry_the_next_executed_parameters_across_batches():

@@ -260,6 +260,35 @@ def test_a_policy_file_acts_like_the_module_it_came_from(tmp_path):
         load_policy(tmp_path / "bad.pt")
 
 
+def test_the_rule_agents_policy_file_keeps_its_driver_scales_and_old_files_load(tmp_path):
+    """The rule agent's policy file carries the rule driver's sensor range and acceleration
+    scale (they are not constructor arguments of the agent any more); a file written before
+    (the scales among the hparams, e.g. a recorded run's) loads and acts the same."""
+    from enead.decision.agents.rule import RuleDriver, RuleSettings
+    from enead.decision.module import POLICY_HPARAMS, DecisionModule, load_policy
+
+    rule = RuleDriver(RuleSettings(), range_m=50.0, accel_scale_mps2=3.0)
+    sizes = dict(total_frames=0, frames_per_batch=1, updates_per_frame=0.0, learn_start=1)
+    module = DecisionModule({"name": "rule"}, 25, 3, 2, warmup_frames=0, rule_driver=rule, **sizes)
+    path = tmp_path / "policy.pt"
+    module.export_policy(path)
+    saved = torch.load(path, weights_only=False)
+    assert saved["rule_driver"] == {"range_m": 50.0, "accel_scale_mps2": 3.0}
+    legacy = tmp_path / "legacy.pt"
+    hparams = {**saved.pop("rule_driver"), **saved["hparams"]}
+    torch.save({**saved, "hparams": hparams}, legacy)
+    observation = torch.zeros(1, 25)
+    observation[0, 0] = 0.8  # speed, normalised: the ego well below the limit, a free road
+    mask = torch.ones(1, 3, dtype=torch.int8)
+    expected = rule(observation, mask)
+    for file in (path, legacy):
+        policy = load_policy(file)
+        got = policy(observation, mask)
+        assert int(got[0]) == int(expected[0]) and torch.allclose(got[1], expected[1])
+        assert policy.policy.range_m == 50.0 and policy.policy.accel_scale == 3.0
+    assert set(saved["hparams"]) <= set(POLICY_HPARAMS)
+
+
 # -- the Oracle's dictionary ----------------------------------------------------------------
 def test_the_oracle_accepts_only_a_whole_space_dictionary(tmp_path):
     from enead.tuning.dictionary import check_exhaustive

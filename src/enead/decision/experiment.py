@@ -211,6 +211,18 @@ def build_module(settings: Settings, context: RunContext):
         (observation_size, choices, params),
         settings.training,
         make_collector,
+        rule_driver(settings, context),
+    )
+
+
+def rule_driver(settings: Settings, context: RunContext):
+    """The driving env's rule policy (IDM + MOBIL): the warm-up's driver and the ``rule``
+    agent, reading the observation with the sensor's range and acting at the env's
+    acceleration scale."""
+    from enead.decision.agents.rule import RuleDriver
+
+    return RuleDriver(
+        settings.agent.rule,
         range_m=context.shared["world"].sensor.range_m,
         accel_scale_mps2=settings.env.accel_scale_mps2,
     )
@@ -221,10 +233,11 @@ def decision_module(
     spaces: tuple[int, int, int],
     training: TrainingSettings,
     make_collector,
-    **rule_scales: float,
+    rule_driver=None,
 ):
     """The agent's LightningModule for ``spaces`` (observation size, K, P) with the training
-    budget's sizes; ``rule_scales``: the rule driver's, on the driving env."""
+    budget's sizes; ``rule_driver``: the env's rule policy, where it has one (the driving
+    env's: :func:`rule_driver`)."""
     from enead.decision.module import DecisionModule
 
     t = training
@@ -237,7 +250,7 @@ def decision_module(
         warmup_frames=t.warmup_frames,
         learn_start=t.learn_start,
         make_collector=make_collector,
-        **rule_scales,
+        rule_driver=rule_driver,
     )
 
 

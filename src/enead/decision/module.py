@@ -34,6 +34,7 @@ from enead.decision.agents.networks import (
 )
 from enead.decision.agents.policy import GreedyPolicy, PDDPGPolicy, PDQNPolicy, RandomPolicy
 from enead.decision.agents.rule import RuleDriver
+from enead.decision.observation import OBSERVATION_SIZE
 
 log = logging.getLogger(__name__)
 
@@ -127,17 +128,11 @@ class _CollectorStream(IterableDataset):
             yield batch
 
 
-# What a policy file keeps of the module's constructor arguments (the networks' shapes and the
-# rule driver's scales); the training budget does not change how the policy acts.
-POLICY_HPARAMS = (
-    "agent",
-    "observation_size",
-    "choices",
-    "params",
-    "warmup_frames",
-    "range_m",
-    "accel_scale_mps2",
-)
+# What a policy file keeps of the module's constructor arguments (the networks' shapes); the
+# training budget does not change how the policy acts. The rule driver's scales, where the
+# module has one, are kept beside them (``rule_driver``).
+POLICY_HPARAMS = ("agent", "observation_size", "choices", "params", "warmup_frames")
+LEGACY_RULE_HPARAMS = ("range_m", "accel_scale_mps2")  # policy files before 2026-12-21
 
 
 def load_policy(path) -> nn.Module:
@@ -153,34 +148,58 @@ def load_policy(path) -> nn.Module:
         )
     try:
         saved = torch.load(path, map_location="cpu", weights_only=False)
-        hparams, state = saved["hparams"], saved["acting"]
+        hparams, state = dict(saved["hparams"]), saved["acting"]
     except Exception as error:  # a truncated or foreign file
         raise ValueError(f"{path} is not an EneAD policy file: {error}") from None
+    legacy = {k: hparams.pop(k) for k in LEGACY_RULE_HPARAMS if k in hparams}
+    driving = (hparams["observation_size"], hparams["choices"], hparams["params"]) == (
+        OBSERVATION_SIZE,
+        3,
+        2,
+    )
+    scales = saved.get("rule_driver", legacy if legacy and driving else None)
+    rule = None
+    if scales is not None:
+        from enead.config import validate_node
+
+        settings = validate_node(hparams["agent"], AgentSettings, "decision.agent")
+        rule = RuleDriver(settings.rule, params=hparams["params"], **scales)
     module = DecisionModule(
-        **hparams, total_frames=0, frames_per_batch=1, updates_per_frame=0.0, learn_start=1
+        **hparams,
+        total_frames=0,
+        frames_per_batch=1,
+        updates_per_frame=0.0,
+        learn_start=1,
+        rule_driver=rule,
     )
     module.acting.load_state_dict(state)
     return GreedyPolicy(module.acting.own).eval()
 
 
-def _warmup_driver(settings, observation_size, choices, params, range_m, accel_scale_mps2):
-    """The warm-up's (or the rule agent's) driver: see AgentSettings.warmup."""
+def _warmup_driver(settings, observation_size, choices, params, rule_driver):
+    """The warm-up's (or the rule agent's) driver: see AgentSettings.warmup. ``auto`` is the
+    rule driver where the env has one (the driving env), else random actions."""
     from enead.decision.observation import OBSERVATION_SIZE
 
-    driving = (observation_size, choices, params) == (OBSERVATION_SIZE, 3, 2)
+    key = f"decision.agent{'.warmup' if settings.learns else ''}"
     kind = settings.warmup if settings.learns else "rule"
     if kind == "auto":
-        kind = "rule" if driving else "random"
-    if kind == "rule" and not driving:
-        raise ValueError(
-            f"decision.agent{'.warmup' if settings.learns else ''}: the rule driver reads the "
-            f"driving env's observation ({OBSERVATION_SIZE} values, 3 choices of 2 "
-            f"parameters); this env has {observation_size} values, {choices} choices of "
-            f"{params}: use decision.agent.warmup=random (or auto)"
-        )
+        kind = "rule" if rule_driver is not None else "random"
     if kind == "random":
         return RandomPolicy(choices, params)
-    return RuleDriver(settings.rule, range_m, accel_scale_mps2, params)
+    if rule_driver is None:
+        raise ValueError(
+            f"{key}: the rule driver (IDM + MOBIL) is the driving env's, and this run has "
+            "none (the driving experiment builds it: enead.decision.experiment.rule_driver); "
+            "use decision.agent.warmup=random (or auto)"
+        )
+    if (observation_size, choices, params) != (OBSERVATION_SIZE, 3, 2):
+        raise ValueError(
+            f"{key}: the rule driver reads the driving env's observation ({OBSERVATION_SIZE} "
+            f"values, 3 choices of 2 parameters); this env has {observation_size} values, "
+            f"{choices} choices of {params}: use decision.agent.warmup=random (or auto)"
+        )
+    return rule_driver
 
 
 def _as_is(batch):
@@ -200,12 +219,14 @@ class DecisionModule(pl.LightningModule):
         updates_per_frame: float,
         warmup_frames: int,
         learn_start: int,
-        range_m: float = 50.0,
-        accel_scale_mps2: float = 3.0,
+        rule_driver: RuleDriver | None = None,
         make_collector: Callable[[nn.Module], Any] | None = None,
     ) -> None:
+        """``rule_driver``: the env's rule policy (IDM + MOBIL on the driving env, built by
+        its experiment), which warms up the replay buffer and is the ``rule`` agent; None on
+        an env without one (``warmup: auto`` then acts at random)."""
         super().__init__()
-        self.save_hyperparameters(ignore=["make_collector"])
+        self.save_hyperparameters(ignore=["make_collector", "rule_driver"])
         self.automatic_optimization = False
         from enead.config import validate_node
 
@@ -215,7 +236,7 @@ class DecisionModule(pl.LightningModule):
         self.updates_per_frame, self.learn_start = updates_per_frame, learn_start
         self.make_collector = make_collector
         rule = (
-            _warmup_driver(s, observation_size, choices, params, range_m, accel_scale_mps2)
+            _warmup_driver(s, observation_size, choices, params, rule_driver)
             if warmup_frames or not (s.learns)
             else None
         )
@@ -442,8 +463,12 @@ class DecisionModule(pl.LightningModule):
         import os
 
         hparams = {k: v for k, v in self.hparams.items() if k in POLICY_HPARAMS}
+        saved = {"format": 1, "hparams": hparams, "acting": self.acting.state_dict()}
+        rule = self.acting.rule
+        if isinstance(rule, RuleDriver):
+            saved["rule_driver"] = {"range_m": rule.range_m, "accel_scale_mps2": rule.accel_scale}
         tmp = f"{path}.tmp"
-        torch.save({"format": 1, "hparams": hparams, "acting": self.acting.state_dict()}, tmp)
+        torch.save(saved, tmp)
         os.replace(tmp, path)
 
     # -- acting without exploration ---------------------------------------------------------

@@ -39,9 +39,9 @@ class AgentSettings:
     rule: RuleSettings = spec(RuleSettings(), help="the rule driver (warm-up and baseline)")
     warmup: str = spec(
         "auto",
-        help="who drives the warm-up frames: the rule driver (it reads the driving env's "
-        "observation), uniformly random allowed actions (any env), or auto: the rule driver "
-        "on the driving env's observation layout, random elsewhere",
+        help="who drives the warm-up frames: the rule driver (the driving env's, built by "
+        "its experiment and given to the agent), uniformly random allowed actions (any env), "
+        "or auto: the rule driver where the env has one, random elsewhere",
         choices=["auto", "rule", "random"],
     )
 
