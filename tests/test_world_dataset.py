@@ -49,6 +49,21 @@ def test_scenarios_are_a_function_of_the_seed_and_split_by_scenario(world):
     assert {s.severity for s in first if s.condition != "clear"} == {1, 2, 3}
 
 
+def test_longer_test_routes_change_only_the_test_splits_length(world):
+    """`test_duration_s` lengthens the test scenarios alone: the same scenes (seed, road,
+    traffic, conditions) and the same split, training scenarios untouched."""
+    from dataclasses import replace
+
+    settings = ScenarioSetSettings(count=60, duration_s=40.0)
+    short = draw_scenarios(world, settings, 0)
+    long = draw_scenarios(world, replace(settings, test_duration_s=120.0), 0)
+    assert [s.split for s in long] == [s.split for s in short]
+    for a, b in zip(short, long, strict=True):
+        assert b.duration_s == (120.0 if a.split == "test" else 40.0)
+        assert replace(b, duration_s=a.duration_s) == a
+    assert sum(s.split == "test" for s in long) == 12
+
+
 def test_build_reuses_the_cache_and_is_deterministic(world, tmp_path):
     energy = VehicleEnergyParams()
     dataset, stats = build_dataset(world, SMALL, 3, energy, tmp_path / "a", workers=2)

@@ -69,6 +69,16 @@ class ScenarioSetSettings:
     test_fraction: float = spec(
         0.2, help="share of scenarios in the test split (4:1)", min=0.0, exclusive_max=1.0
     )
+    test_duration_s: float | None = spec(
+        None,
+        help="length of the test split's scenarios; null = duration_s. Longer test routes "
+        "measure driving energy with less of the start's kinetic energy in it, while "
+        "training routes stay short (the scenes are the same draws: only their length "
+        "changes)",
+        unit="s",
+        exclusive_min=0.0,
+        max=3600.0,
+    )
 
     def __post_init__(self) -> None:
         if not self.bands:
@@ -125,7 +135,14 @@ def draw_scenarios(
             )
         )
     splits = split_by_scenario(drawn, settings.test_fraction, seed)
+    test_s = settings.test_duration_s or settings.duration_s
     return [
-        ScenarioSpec(**{**asdict(s), "split": split})
+        ScenarioSpec(
+            **{
+                **asdict(s),
+                "split": split,
+                "duration_s": test_s if split == "test" else s.duration_s,
+            }
+        )
         for s, split in zip(drawn, splits, strict=True)
     ]
