@@ -98,6 +98,27 @@ def test_two_devices_train_one_model_and_rank_0_alone_writes(smoke_run, tmp_path
     assert "metrics:" not in helper
 
 
+def test_a_threshold_calibrated_on_validation_is_the_checkpoints_and_the_tests(tmp_path):
+    """`classifier.mc.threshold_rule=validation`: G is read off the validation images after
+    training, recorded in metrics.json and written into the checkpoint the loop loads; the
+    test decisions use it. Without validation images the run is refused before any work."""
+    import torch
+
+    done = run_smoke(tmp_path / "run", "classifier.mc.threshold_rule=validation")
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    threshold = metrics["mc_threshold"]
+    assert threshold["rule"] == "validation" and threshold["moved_share"] == 0.05
+    assert threshold["images"] == metrics["dataset"]["val_images"] > 0
+    saved = torch.load(tmp_path / "run" / "checkpoints" / "last.ckpt", weights_only=False)
+    assert saved["hyper_parameters"]["mc"]["threshold"] == threshold["G"]
+    refused = run_smoke(
+        tmp_path / "refused", "classifier.mc.threshold_rule=validation", "classifier.val_share=0"
+    )
+    assert refused.returncode == 2 and "classifier.val_share" in refused.stdout + refused.stderr
+    assert not (tmp_path / "refused" / "metrics.json").exists()
+
+
 def test_a_bad_manifest_is_a_config_message(tmp_path):
     done = run_smoke(tmp_path / "run", f"classifier.manifest={tmp_path / 'none.json'}")
     assert done.returncode != 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import torch
 
@@ -99,3 +100,33 @@ def test_hflip_mirrors_training_images_only():
     assert loss(images, "train") == pytest.approx(mirrored_by_hand)
     assert loss(images, "val") == pytest.approx(plain)
     assert plain != pytest.approx(mirrored_by_hand)
+
+
+def test_balanced_class_weights_are_sklearns_and_weigh_the_loss():
+    """`optim.class_weights: balanced`: n / (k n_j) (sklearn's compute_class_weight
+    'balanced'), and the loss is torch's weighted cross-entropy: sum w_y l / sum w_y."""
+    from sklearn.utils.class_weight import compute_class_weight
+
+    from enead.classifier.model import balanced_class_weights
+
+    labels = torch.tensor([0] * 55 + [1] * 9 + [2] * 11 + [3] * 25)
+    weights = balanced_class_weights(labels, 4)
+    expected = compute_class_weight("balanced", classes=np.arange(4), y=labels.numpy())
+    assert weights == pytest.approx(expected.tolist(), rel=1e-12)
+    with pytest.raises(ValueError, match=r"no training image at level\(s\) \[3\]"):
+        balanced_class_weights(torch.tensor([0, 1, 3]), 4)
+    plain, weighted = module().eval(), module().eval()
+    weighted.load_state_dict(plain.state_dict())
+    weighted.class_weight = torch.tensor(weights, dtype=torch.float32)
+    for net in (plain, weighted):
+        net.log = lambda *args, **kwargs: None
+    images = torch.randint(0, 256, (4, 3, *HW), dtype=torch.uint8)
+    target = torch.tensor([0, 1, 2, 3])
+    with torch.no_grad():
+        logits = plain(images)
+        each = torch.nn.functional.cross_entropy(logits, target, reduction="none")
+        w = weighted.class_weight[target]
+        assert weighted._step((images, target), "val").item() == pytest.approx(
+            float((w * each).sum() / w.sum()), rel=1e-5
+        )
+        assert plain._step((images, target), "val").item() == pytest.approx(float(each.mean()))

@@ -5,7 +5,12 @@ from __future__ import annotations
 import pytest
 import torch
 
-from enead.classifier.uncertainty import mc_dropout_decision, uncertainty_analysis
+from enead.classifier.uncertainty import (
+    McDecision,
+    calibrated_threshold,
+    mc_dropout_decision,
+    uncertainty_analysis,
+)
 
 
 def _by_hand(passes: list[list[float]], threshold: float) -> tuple[int, float, int]:
@@ -73,3 +78,24 @@ def test_uncertainty_analysis_shares():
     assert table["correct_pct"] == pytest.approx(50.0)
     none = uncertainty_analysis(mc_dropout_decision(passes, 1.0), torch.tensor([1, 1, 0, 3]))
     assert none["uncertain_count"] == 0 and none["correct_pct"] != none["correct_pct"]  # NaN
+
+
+def test_the_calibrated_threshold_moves_at_most_the_share_of_right_answers():
+    """G from a held-out split: at most ``moved_share`` of the images the argmax gets right
+    have u > G, and G is the smallest such value among them (by hand on 20 + 5 images)."""
+    u_right = torch.arange(1, 21, dtype=torch.float64) / 1000.0  # 0.001 .. 0.020
+    u_wrong = torch.full((5,), 0.5, dtype=torch.float64)
+    raw = torch.cat([torch.zeros(20, dtype=torch.long), torch.ones(5, dtype=torch.long)])
+    truth = torch.zeros(25, dtype=torch.long)
+    uncertainty = torch.cat([u_right, u_wrong])
+    decision = McDecision(raw, raw, uncertainty, uncertainty > 0, torch.zeros(25, 4))
+    for share, expected in ((0.05, 0.019), (0.10, 0.018), (0.25, 0.015), (0.01, 0.020)):
+        g = calibrated_threshold(decision, truth, share)
+        assert g == pytest.approx(expected)
+        moved = int((u_right > g).sum())
+        assert moved <= share * 20 and moved == int(share * 20)
+    assert (u_wrong > calibrated_threshold(decision, truth, 0.05)).all()  # the doubts move
+    with pytest.raises(ValueError, match="moved_share"):
+        calibrated_threshold(decision, truth, 0.0)
+    with pytest.raises(ValueError, match="no image"):
+        calibrated_threshold(decision, torch.full((25,), 3), 0.05)

@@ -209,6 +209,36 @@ def test_the_source_votes_over_its_window_of_the_routes_decisions(
     assert returned == [vote(decisions[max(0, i - 2) : i + 1]) for i in range(17)]
 
 
+@pytest.mark.sumo
+def test_the_loop_threshold_applies_the_rule_to_the_recorded_classifications(
+    tmp_path, tiny_checkpoint, small_levels
+):
+    """The source records each classification's argmax and uncertainty u before the rule;
+    its decisions are the paper's rule on them (u > G: the hardest level) with the loop's
+    G (``end_to_end.classifier.threshold``), the checkpoint's by default; the episode record
+    carries them, and the same drive under another G classifies the same images."""
+    from enead.pipeline.level_source import ClassifierSourceFactory
+
+    path, _ = tiny_checkpoint
+    drives = {}
+    for threshold in (None, 0.0, 1.0):
+        source = ClassifierSourceFactory(str(path), 2.0, 3.75, 0, threshold=threshold)()
+        env = predicted_env(tmp_path, source, small_levels(2))
+        try:
+            episode = drive(env)
+        finally:
+            env.close()
+        assert episode["classifications"] == source.classifications
+        drives[threshold] = (source.classifications, source.decisions)
+    recorded = drives[None][0]
+    assert len(recorded) == 17 and all(drives[g][0] == recorded for g in drives)
+    for threshold, rule_g in ((None, 0.02), (0.0, 0.0), (1.0, 1.0)):
+        expected = [2 if u > rule_g else level for level, u in recorded]
+        assert drives[threshold][1] == expected
+    assert drives[1.0][1] == [level for level, _ in recorded]  # u <= 0.25 < 1: never uncertain
+    assert any(u > 0.0 for _, u in recorded)  # so G = 0 moves them to the hardest level
+
+
 def test_classifier_source_names_a_missing_checkpoint(tmp_path):
     from enead.pipeline.level_source import ClassifierLevelSource
 

@@ -26,11 +26,14 @@ classifier:
   mc:
     passes: 10               # paper: T = 10
     threshold: 0.02          # paper: G = 0.02
+    threshold_rule: paper    # validation: G calibrated on the validation images (docs/classifier.md)
+    moved_share: 0.05        # validation: at most this share of right answers moved by G
   optim:
     lr: 0.0003            # paper: Adam at 0.01; from scratch Swin-T collapses at 1e-3 already
     weight_decay: 0.05
     warmup_epochs: 1.0
     label_smoothing: 0.0
+    class_weights: none   # balanced: sklearn's n / (k n_level) weights (docs/classifier.md)
     hflip: 0.5            # mirror training images left-right with this probability
   epochs: 8
   batch_size: 32        # twice the steps of 64 in the same time: from scratch, steps count

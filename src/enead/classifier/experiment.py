@@ -70,6 +70,14 @@ class Settings:
     )
     latency_runs: int = spec(20, help="timed batch-1 CPU inferences for the latency", min=1)
 
+    def __post_init__(self) -> None:
+        if self.mc.threshold_rule == "validation" and self.val_share == 0.0:
+            raise ValueError(
+                "classifier.mc.threshold_rule = validation calibrates G on the validation "
+                "images, and classifier.val_share = 0 holds none out: set val_share > 0 "
+                "(default 0.1) or threshold_rule=paper"
+            )
+
 
 def resolve_precision(precision: str, accelerator: str) -> str:
     """Lightning's precision for ``precision``; ``auto`` picks by hardware.
@@ -306,8 +314,9 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         encoder = EncoderSettings(
             **{**asdict(encoder), "kwargs": {**encoder.kwargs, **encoder.tiny_kwargs}}
         )
-    module = _module(encoder, settings, manifest)
     data = ScenarioImageDataModule(manifest, settings.batch_size, settings.val_share, context.seed)
+    data.setup()
+    module = _module(encoder, settings, manifest, data.train_set.tensors[1])
     trainer, last = _trainer(context, settings)
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=str(last) if last.is_file() else None)
@@ -316,6 +325,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         # Lightning's DDP runs this command once per extra device; the replicas hold the
         # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
         return None
+    threshold = _threshold(module, data, settings.mc, trainer, last)
     decision, truth = _mc_test(module, data.test_dataloader())
     matrix = confusion(truth, decision.level, manifest.levels)
     flops = flops_per_image(module, manifest.image_hw)
@@ -334,6 +344,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
             "val_images": len(data.val_set) if data.val_set is not None else 0,
             "test_images": len(data.test_set),
         },
+        "mc_threshold": threshold,
         "test": _test_metrics(decision, truth, data.test_scenarios, matrix),
         "reference": {
             "condition_oracle_accuracy": condition_oracle_accuracy(manifest),
@@ -361,6 +372,21 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
     return metrics
 
 
+def _threshold(module, data, mc: McSettings, trainer, last: Path) -> dict[str, Any]:
+    """The MC-dropout rule's G: as given, or calibrated on the validation images (then
+    written into the module's hyperparameters and the checkpoint, which the loop reads)."""
+    if mc.threshold_rule == "paper":
+        return {"rule": "paper", "G": mc.threshold, "moved_share": None, "images": None}
+    from enead.classifier.uncertainty import calibrated_threshold
+
+    decision, truth = _mc_test(module, data.val_dataloader())
+    g = calibrated_threshold(decision, truth, mc.moved_share)
+    module.hparams.mc["threshold"] = g
+    trainer.save_checkpoint(last)
+    log.info("G calibrated on %d validation images: %.4f (paper: 0.02)", len(truth), g)
+    return {"rule": "validation", "G": g, "moved_share": mc.moved_share, "images": len(truth)}
+
+
 def _manifest(context: RunContext, settings: Settings) -> tuple[ImageManifest, dict[str, Any]]:
     """The image dataset: the given manifest (verified), else built (or reused) here."""
     if settings.manifest:
@@ -378,11 +404,12 @@ def _manifest(context: RunContext, settings: Settings) -> tuple[ImageManifest, d
     )
 
 
-def _module(encoder: EncoderSettings, settings: Settings, manifest: ImageManifest):
-    """The LightningModule, normalising images with the encoder's pretrained statistics."""
+def _module(encoder: EncoderSettings, settings: Settings, manifest: ImageManifest, labels):
+    """The LightningModule, normalising images with the encoder's pretrained statistics;
+    ``labels``: the training images' levels (0-based), for balanced class weights."""
     import timm
 
-    from enead.classifier.model import DifficultyClassifier
+    from enead.classifier.model import DifficultyClassifier, balanced_class_weights
 
     pretrained_cfg = timm.models.get_pretrained_cfg(encoder.timm_name)
     mean = tuple(pretrained_cfg.mean) if pretrained_cfg else (0.485, 0.456, 0.406)
@@ -396,6 +423,9 @@ def _module(encoder: EncoderSettings, settings: Settings, manifest: ImageManifes
         manifest.image_hw,
         mean,
         std,
+        balanced_class_weights(labels, manifest.levels)
+        if settings.optim.class_weights == "balanced"
+        else None,
     )
 
 

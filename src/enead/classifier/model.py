@@ -44,6 +44,21 @@ class HeadSettings:
 class McSettings:
     passes: int = spec(10, help="stochastic head passes T", min=1, max=1000)
     threshold: float = spec(0.02, help="uncertainty threshold G (u > G -> hardest level)", min=0.0)
+    threshold_rule: str = spec(
+        "paper",
+        help="where G comes from: `paper` = `threshold` as given (the paper's 0.02); "
+        "`validation` = calibrated after training on the validation images, the smallest G "
+        "that moves at most `moved_share` of the right answers to the hardest level "
+        "(enead.classifier.uncertainty.calibrated_threshold; saved in the checkpoint, which "
+        "the loop reads)",
+        choices=["paper", "validation"],
+    )
+    moved_share: float = spec(
+        0.05,
+        help="threshold_rule `validation`: the share of right validation answers G may move",
+        exclusive_min=0.0,
+        exclusive_max=1.0,
+    )
 
 
 def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.Module:
@@ -70,6 +85,16 @@ def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.M
     return timm.create_model(settings.timm_name, pretrained=pretrained, num_classes=0, **kwargs)
 
 
+def balanced_class_weights(labels: torch.Tensor, levels: int) -> list[float]:
+    """n / (k n_j) per level j of the training labels (0-based): every level's images weigh
+    as much in the loss as a whole; a level without images is refused."""
+    counts = torch.bincount(labels, minlength=levels)
+    if (counts == 0).any():
+        missing = [j + 1 for j in range(levels) if counts[j] == 0]
+        raise ValueError(f"class_weights balanced: no training image at level(s) {missing}")
+    return (len(labels) / (levels * counts.double())).tolist()
+
+
 def make_head(features: int, hidden: list[int], dropout: float, levels: int) -> nn.Sequential:
     layers: list[nn.Module] = []
     width = features
@@ -86,6 +111,13 @@ class OptimSettings:
     weight_decay: float = spec(0.05, help="decoupled weight decay (AdamW; 0 = Adam)", min=0.0)
     warmup_epochs: float = spec(1.0, help="linear warm-up before the cosine decay", min=0.0)
     label_smoothing: float = spec(0.0, help="cross-entropy label smoothing", min=0.0, max=0.5)
+    class_weights: str = spec(
+        "none",
+        help="cross-entropy class weights: `none` (the paper's plain loss) or `balanced` "
+        "(n / (k n_level) of the training images, sklearn's rule: the minority levels' "
+        "errors weigh as much as the majority's)",
+        choices=["none", "balanced"],
+    )
     hflip: float = spec(
         0.5,
         help="probability of mirroring a training image left-right (a mirrored surround view"
@@ -106,13 +138,18 @@ class DifficultyClassifier(pl.LightningModule):
         image_hw: tuple[int, int],
         mean: tuple[float, float, float],
         std: tuple[float, float, float],
+        class_weight: list[float] | None = None,
     ) -> None:
+        """``class_weight``: the loss's weight per level (``optim.class_weights: balanced``,
+        computed from the training images by :func:`balanced_class_weights`), None = 1."""
         super().__init__()
         self.save_hyperparameters()
         self.encoder = create_encoder(EncoderSettings(**encoder), tuple(image_hw))
         self.head = make_head(self.encoder.num_features, head["hidden"], head["dropout"], levels)
         self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
+        weight = torch.tensor(class_weight, dtype=torch.float32) if class_weight else None
+        self.register_buffer("class_weight", weight, persistent=False)
 
     def normalise(self, images: torch.Tensor) -> torch.Tensor:
         """uint8 (B, 3, H, W) -> the encoder's normalised float input."""
@@ -132,7 +169,10 @@ class DifficultyClassifier(pl.LightningModule):
             images = torch.where(mirrored[:, None, None, None], images.flip(-1), images)
         logits = self(images)
         loss = nn.functional.cross_entropy(
-            logits.float(), target, label_smoothing=self.hparams.optim["label_smoothing"]
+            logits.float(),
+            target,
+            weight=self.class_weight,
+            label_smoothing=self.hparams.optim["label_smoothing"],
         )
         accuracy = (logits.argmax(dim=1) == target).float().mean()
         self.log(f"{stage}/loss", loss, prog_bar=True, on_epoch=True, on_step=stage == "train")
@@ -149,8 +189,9 @@ class DifficultyClassifier(pl.LightningModule):
         self._step(batch, "test")
 
     @torch.no_grad()
-    def mc_predict(self, images: torch.Tensor) -> McDecision:
-        """Encode once, run the head T times with dropout active, apply the paper's rule."""
+    def mc_predict(self, images: torch.Tensor, threshold: float | None = None) -> McDecision:
+        """Encode once, run the head T times with dropout active, apply the paper's rule
+        (``threshold``: G, by default the trained model's ``mc.threshold``)."""
         was_training = self.training
         self.eval()
         features = self.encode(images).float()
@@ -162,7 +203,9 @@ class DifficultyClassifier(pl.LightningModule):
             [torch.softmax(self.head.float()(features), dim=1) for _ in range(passes)]
         )
         self.train(was_training)
-        return mc_dropout_decision(probabilities, self.hparams.mc["threshold"])
+        if threshold is None:
+            threshold = self.hparams.mc["threshold"]
+        return mc_dropout_decision(probabilities, threshold)
 
     def configure_optimizers(self):
         optim = self.hparams.optim

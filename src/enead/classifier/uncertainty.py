@@ -39,6 +39,22 @@ def mc_dropout_decision(probabilities: torch.Tensor, threshold: float) -> McDeci
     return McDecision(level, raw, uncertainty, uncertain, mean)
 
 
+def calibrated_threshold(decision: McDecision, truth: torch.Tensor, moved_share: float) -> float:
+    """A G on the model's own scale of u: the smallest value that moves at most
+    ``moved_share`` of the images the argmax gets right to the hardest level (u > G), read
+    on a held-out split (the validation images). The paper's G = 0.02 is a number on its
+    model's scale; this rule keeps the override's cost in accuracy bounded whatever the
+    scale, and what it moves is still the uncertain results."""
+    if not 0.0 < moved_share < 1.0:
+        raise ValueError(f"moved_share = {moved_share}: a share in (0, 1)")
+    right = decision.uncertainty[decision.raw_level == truth].double()
+    if right.numel() == 0:
+        raise ValueError("no image on this split is classified right: G cannot be calibrated")
+    values = torch.sort(right).values
+    allowed = int(moved_share * values.numel())  # images allowed above G
+    return float(values[values.numel() - 1 - allowed])
+
+
 def uncertainty_analysis(decision: McDecision, truth: torch.Tensor) -> dict[str, float | int]:
     """The paper's table: among the uncertain results, the share whose raw prediction over-,
     under-estimated or matched the true level (in percent; levels grow with difficulty)."""

@@ -433,6 +433,7 @@ class DrivingEnv(gym.Env):
             self.perception.flops,
             self.device,
             classifier_flops=self.level_source.flops if self.level_source else 0.0,
+            classifications=getattr(self.level_source, "classifications", None),
             scored=episode.scored() if self.settings.perception.score_nds else None,
             kinetic_wh=kinetic_j / 3600.0,
             step_s=self.period_s,

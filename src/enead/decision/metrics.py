@@ -98,6 +98,7 @@ class EpisodeMetrics:
         perception_flops: float,
         device,
         classifier_flops: float = 0.0,
+        classifications: list | None = None,
         scored: tuple[Boxes, Boxes, int] | None = None,
         kinetic_wh: float | None = None,
         step_s: float | None = None,
@@ -107,7 +108,10 @@ class EpisodeMetrics:
         ``scored``: (truth, perceived, frames) of every frame (perception.score_nds), kept
         under SCORED for the pooled aggregate and scored here on its own; ``step_s`` and
         ``frames_per_step``: the env's decision period and perception frames per step, so
-        that a record's steps convert to time and frames without restating the env."""
+        that a record's steps convert to time and frames without restating the env;
+        ``classifications``: the level source's [level before its rule, uncertainty] per
+        classification, where it reports them (EneAD's classifier: the MC-dropout argmax
+        and u, from which any threshold's decisions follow)."""
         raw = self._raw(self.distance_m / 1000.0, energy_wh, perception_flops)
         raw["classifier_flops"] = classifier_flops
         raw["kinetic_wh"] = kinetic_wh  # the change of the ego's kinetic energy, end - start
@@ -128,6 +132,7 @@ class EpisodeMetrics:
             "collision": self.collision,
             "level_timeline": self.level_timeline,
             "predictions": {str(k): v for k, v in sorted(self.predictions.items())},
+            "classifications": [list(c) for c in classifications] if classifications else None,
             "device": device.name,
             **raw,
             **summarise([raw], device),

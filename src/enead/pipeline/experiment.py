@@ -206,6 +206,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
             context.shared["world"].road.lane_width_m,
             context.seed,
             settings.classifier.vote_window,
+            settings.classifier.threshold,
         )
     acting = acting_policy(settings, context)
     started = time.perf_counter()
@@ -227,6 +228,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any]:
         "shield": list(framework.shield),
         "perception": asdict(perception),
         "classifier_rate_hz": settings.classifier.rate_hz if make_source else None,
+        "classifier_threshold": settings.classifier.threshold if make_source else None,
         "repeats": settings.repeats,
         "device": device.name,
         "test": aggregate(episodes, device),

@@ -37,6 +37,12 @@ class ClassifierLoopSettings:
         exclusive_min=0.0,
         max=20.0,
     )
+    threshold: float | None = spec(
+        None,
+        help="the MC-dropout rule's G in the loop (u > G -> the hardest level); null = the "
+        "checkpoint's `classifier.mc.threshold` (the paper's 0.02 by default)",
+        min=0.0,
+    )
     vote_window: int = spec(
         5,
         help="the level returned is the most frequent of the last this many MC-dropout "
@@ -77,6 +83,7 @@ class ClassifierLevelSource:
         lane_width_m: float,
         seed: int,
         vote_window: int = 1,
+        threshold: float | None = None,
     ):
         from enead.classifier.experiment import flops_per_image
 
@@ -88,7 +95,11 @@ class ClassifierLevelSource:
         self.period_s = 1.0 / rate_hz
         self.lane_width_m, self.seed = lane_width_m, seed
         self.vote_window = vote_window
+        self.threshold = threshold  # None: the checkpoint's G
         self.decisions: list[int] = []  # this route's MC-dropout decisions, 1..k
+        # this route's classifications before the rule: [argmax level 1..k, uncertainty u],
+        # so that any other G's decisions follow from the same drive
+        self.classifications: list[list[float]] = []
         self.route = self.renderer = None
         self.flops, self.count, self._next_s = 0.0, 0, -math.inf
 
@@ -98,7 +109,7 @@ class ClassifierLevelSource:
         self.route = route
         self.renderer = SurroundRenderer(RoadGeometry(route.lanes, self.lane_width_m), self.tile_hw)
         self.flops, self.count, self._next_s = 0.0, 0, -math.inf
-        self.decisions = []
+        self.decisions, self.classifications = [], []
 
     def due(self, time_s: float) -> bool:
         return time_s >= self._next_s - 1e-9
@@ -119,11 +130,14 @@ class ClassifierLevelSource:
         # levels whichever process runs it and whatever ran before (torch's RNG is global)
         with torch.random.fork_rng(devices=[]):
             torch.manual_seed(image_seed)
-            decision = self.model.mc_predict(batch)
+            decision = self.model.mc_predict(batch, self.threshold)
         self.flops += self.flops_per_classification
         self.count += 1
         self._next_s = float(frame.time_s[0]) + self.period_s
         self.decisions.append(int(decision.level[0]) + 1)
+        self.classifications.append(
+            [int(decision.raw_level[0]) + 1, float(decision.uncertainty[0])]
+        )
         return vote(self.decisions[-self.vote_window :])
 
 
@@ -143,8 +157,14 @@ class ClassifierSourceFactory:
     lane_width_m: float
     seed: int
     vote_window: int = 1
+    threshold: float | None = None
 
     def __call__(self) -> ClassifierLevelSource:
         return ClassifierLevelSource(
-            self.checkpoint, self.rate_hz, self.lane_width_m, self.seed, self.vote_window
+            self.checkpoint,
+            self.rate_hz,
+            self.lane_width_m,
+            self.seed,
+            self.vote_window,
+            self.threshold,
         )
