@@ -11,10 +11,13 @@ from enead.report.end_to_end import write_report
 from enead.report.summary import summarise
 
 
-def metrics(name: str, ene_p: float, ene_d: float, ttc_r: float = 1.0) -> dict:
+def metrics(
+    name: str, ene_p: float, ene_d: float, ttc_r: float = 1.0, ene_d_steady: float | None = None
+) -> dict:
     values = {
         "ene_p": ene_p,
         "ene_d": ene_d,
+        "ene_d_steady": ene_d if ene_d_steady is None else ene_d_steady,
         "dr": 100.0 / (ene_p + ene_d),
         "ttc_r": ttc_r,
         "vel": 20.0,
@@ -90,6 +93,7 @@ def test_ratios_against_auto_and_the_oracle(tmp_path):
     assert list(summary["frameworks"]) == ["auto", "enead", "oracle"]
     assert summary["ene_p_reduction_vs_auto"] == {"low": 3.0, "overall": 3.0}
     assert summary["dr_increase_vs_auto_pct"]["low"] == pytest.approx(25.0)
+    assert summary["dr_increase_raw_vs_auto_pct"]["low"] == pytest.approx(25.0)
     # perception alone: 100 / (1 + 17) against 100 / 20
     assert summary["dr_increase_perception_only_pct"]["low"] == pytest.approx(100 * (20 / 18 - 1))
     assert summary["oracle_gap"]["overall"] == pytest.approx(1.25)
@@ -300,3 +304,36 @@ def test_an_episodes_time_and_frames_come_from_its_own_record():
     legacy = {k: v for k, v in slow.items() if k not in ("step_s", "frames_per_step")}
     assert configuration_time(legacy) == {"sparsebev skip 1 linear": pytest.approx(10.0)}
     assert gflops_per_frame([legacy]) == pytest.approx(804.0 / 201)
+
+
+def test_the_dr_claims_figure_is_its_intervals_estimate_on_the_steady_ene_d(tmp_path):
+    """The DR claim is judged on the steady Ene-D (its interval, enead.report.claims); the
+    figure reported beside the interval must be that same comparison, with the raw Ene-D's
+    shown apart (it was the raw one: +25.1 % printed beside an interval around +21.3 %)."""
+    write_run(
+        tmp_path,
+        {
+            # raw: DR 5.0 vs 6.25 (+25 %); steady: 100 / 19 vs 100 / 14 (+35.7 %)
+            "auto": metrics("auto", ene_p=3.0, ene_d=17.0, ene_d_steady=16.0),
+            "enead": metrics("enead", ene_p=1.0, ene_d=15.0, ene_d_steady=13.0),
+            "oracle": metrics("oracle", ene_p=0.8, ene_d=15.0),
+        },
+    )
+    summary = summarise(tmp_path)
+    assert summary["dr_increase_vs_auto_pct"]["low"] == pytest.approx(100 * (19 / 14 - 1))
+    assert summary["dr_increase_raw_vs_auto_pct"]["low"] == pytest.approx(25.0)
+    # perception alone, on the steady Ene-D held at Auto's: 100 / (1 + 16) against 100 / 19
+    assert summary["dr_increase_perception_only_pct"]["low"] == pytest.approx(100 * (19 / 17 - 1))
+
+
+def test_the_recorded_runs_dr_figures_equal_their_intervals_estimates():
+    """On the recorded run's own episodes (docs/results/reproduce_default): each band's DR
+    increase in summary.json is the estimate of the interval it is judged by."""
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "docs/results/reproduce_default/summary.json"
+    summary = json.loads(path.read_text())
+    bands = summary["targets"]["dr_increase_vs_auto_pct"]["interval"]["bands"]
+    for band, interval in bands.items():
+        assert interval["metric"] == "dr_steady"
+        assert summary["dr_increase_vs_auto_pct"][band] == pytest.approx(interval["estimate"])

@@ -79,6 +79,7 @@ def _against_the_paper(lines, summary, figures) -> None:
                     band,
                     _cell(summary["ene_p_reduction_vs_auto"][band], ".2f") + "x",
                     _cell(summary["dr_increase_vs_auto_pct"].get(band), "+.2f") + " %",
+                    _cell(summary.get("dr_increase_raw_vs_auto_pct", {}).get(band), "+.2f") + " %",
                     _cell(summary["dr_increase_perception_only_pct"].get(band), "+.3f") + " %",
                     _cell(summary["oracle_gap"].get(band), ".3f"),
                 ]
@@ -87,8 +88,9 @@ def _against_the_paper(lines, summary, figures) -> None:
         [
             "band",
             "Ene-P reduction vs Auto (paper 1.9-3.5x)",
-            "DR increase vs Auto (paper 3.9-8.5 %)",
-            "of which perception alone (Ene-D held at Auto's)",
+            "DR increase vs Auto, steady Ene-D (paper 3.9-8.5 %)",
+            "the same on the raw Ene-D",
+            "of which perception alone (steady Ene-D held at Auto's)",
             "EneAD Ene-P / Oracle's (target <= 1.15)",
         ],
         rows,
@@ -231,7 +233,7 @@ def _why_dr(t, d) -> str | None:
     if set(t["dr_increase_vs_auto_pct"]["relation"]) == {"within"}:
         return None
     return (
-        f"**DR.** Perception alone (Ene-D held at Auto's) changes DR by "
+        f"**DR.** Perception alone (the steady Ene-D held at Auto's) changes DR by "
         f"{_cell(dr['perception_only_pct'], '+.2f')} %; the rest is driving energy, "
         f"which the policy sets: Ene-D {_cell(dr['ene_d']['enead'], '.2f')} against "
         f"Auto's {_cell(dr['ene_d']['auto'], '.2f')} kWh/100 km, "

@@ -95,6 +95,17 @@ def _pick(values: dict[str, Any]) -> dict[str, Any]:
     return {k: values.get(k) for k in METRIC_KEYS}
 
 
+def _steady_dr(stats: dict[str, Any]) -> float | None:
+    """DR (km/kWh) on perception plus the steady Ene-D (the kinetic-energy change out)."""
+    steady = stats.get("ene_d_steady")
+    return None if steady is None else driving_range_km_per_kwh(stats["ene_p"], steady)
+
+
+def _pct(numerator, denominator) -> float | None:
+    ratio = _ratio(numerator, denominator)
+    return None if ratio is None else 100.0 * (ratio - 1.0)
+
+
 def _ratio(numerator, denominator) -> float | None:
     if numerator is None or denominator is None or not denominator or math.isnan(denominator):
         return None
@@ -109,16 +120,15 @@ def summarise(root: Path) -> dict[str, Any]:
     auto, enead, oracle = (frameworks.get(k, {}) for k in ("auto", "enead", "oracle"))
     bands = [b for b in BANDS if b in enead and b in auto]
     reduction = {b: _ratio(auto[b]["ene_p"], enead[b]["ene_p"]) for b in bands}
-    dr_increase = {}
-    for b in bands:
-        ratio = _ratio(enead[b]["dr"], auto[b]["dr"])
-        dr_increase[b] = None if ratio is None else 100.0 * (ratio - 1.0)
-    # the share of the DR change that perception alone makes: Ene-D held at Auto's
-    dr_perception = {}
-    for b in bands:
-        ours = driving_range_km_per_kwh(enead[b]["ene_p"], auto[b]["ene_d"])
-        ratio = _ratio(ours, auto[b]["dr"])
-        dr_perception[b] = None if ratio is None else 100.0 * (ratio - 1.0)
+    # DR as the claim compares it (its interval, enead.report.claims): on the steady Ene-D,
+    # the kinetic-energy change over each route out; the raw Ene-D's beside it
+    dr_increase = {b: _pct(_steady_dr(enead[b]), _steady_dr(auto[b])) for b in bands}
+    dr_increase_raw = {b: _pct(enead[b]["dr"], auto[b]["dr"]) for b in bands}
+    # the share of the DR change that perception alone makes: steady Ene-D held at Auto's
+    dr_perception = {
+        b: _pct(_steady_dr({**auto[b], "ene_p": enead[b]["ene_p"]}), _steady_dr(auto[b]))
+        for b in bands
+    }
     gap = {
         b: _ratio(enead[b]["ene_p"], oracle[b]["ene_p"])
         for b in BANDS
@@ -157,6 +167,7 @@ def summarise(root: Path) -> dict[str, Any]:
         "frameworks": frameworks,
         "ene_p_reduction_vs_auto": reduction,
         "dr_increase_vs_auto_pct": dr_increase,
+        "dr_increase_raw_vs_auto_pct": dr_increase_raw,
         "dr_increase_perception_only_pct": dr_perception,
         "oracle_gap": gap,
         "requirements": requirements,
