@@ -28,7 +28,8 @@ def env(request, tmp_path_factory):
 
 
 def test_env_steps_at_medium_density_random_policy(benchmark, env):
-    """STEPS decision steps (two 20 Hz frames each) of a random policy, no resets."""
+    """STEPS decision steps (two 20 Hz frames each) of a random policy; an episode that ends
+    (a collision) resets to route 0 inside the round, its SUMO warm-up included."""
     rng = np.random.default_rng(0)
 
     def run():
