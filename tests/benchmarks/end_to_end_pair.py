@@ -18,24 +18,15 @@ import json
 import sys
 from pathlib import Path
 
+from enead.report.ablation import COMPARED, reading
 from enead.report.intervals import compare, pair_routes, pooled, share_interval
 
+# the ablation report's comparisons, and the two energies the end-to-end stage adds
 ROWS = (
-    ("collision_share", "difference", "collided share"),
-    ("ttc_r", "difference", "TTC-R %"),
-    ("vel", "pct_change", "VEL m/s (change %)"),
-    ("ac", "difference", "AC"),
-    ("dec", "difference", "DEC"),
-    ("ene_p", "pct_change", "Ene-P kWh/100 km (change %)"),
-    ("ene_d_steady", "pct_change", "Ene-D steady kWh/100 km (change %)"),
+    *COMPARED,
+    ("ene_p", "pct_change", "Ene-P kWh/100 km (change, %)"),
+    ("ene_d_steady", "pct_change", "Ene-D steady kWh/100 km (change, %)"),
 )
-
-
-def reading(ci95: list[float | None]) -> str:
-    low, high = ci95
-    if low is None or high is None:
-        return "no interval"
-    return "lower" if high < 0 else "higher" if low > 0 else "not distinguishable"
 
 
 def main(variant_path: str, baseline_path: str) -> None:
@@ -55,7 +46,7 @@ def main(variant_path: str, baseline_path: str) -> None:
         interval = "-" if low is None else f"[{low:+.3f}, {high:+.3f}]"
         print(
             f"| {label} | {pooled(a, metric):.3f} | {pooled(b, metric):.3f} | "
-            f"{result['estimate']:+.3f} {interval} | {reading(result['ci95'])} |"
+            f"{result['estimate']:+.3f} {interval} | {reading(result['ci95']) or 'no interval'} |"
         )
 
 

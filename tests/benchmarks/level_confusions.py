@@ -21,11 +21,10 @@ import sys
 
 import numpy as np
 import torch
+from override_threshold import load  # this folder (a script)
 
-from enead.classifier.datamodule import ScenarioImageDataModule, validation_scenarios
-from enead.classifier.dataset import ImageManifest
+from enead.classifier.datamodule import validation_scenarios
 from enead.classifier.experiment import _mc_test
-from enead.classifier.model import DifficultyClassifier
 
 TAUS = (0.0, 0.5, 1.0, 1.5)
 
@@ -35,11 +34,7 @@ def per_level_accuracy(predicted: np.ndarray, truth: np.ndarray, levels: int) ->
 
 
 def main(checkpoint: str, manifest_path: str, seed: int = 0) -> None:
-    torch.set_num_threads(2)
-    module = DifficultyClassifier.load_from_checkpoint(checkpoint, map_location="cpu")
-    manifest = ImageManifest.load(manifest_path)
-    data = ScenarioImageDataModule(manifest, 64, 0.1, seed)
-    data.setup()
+    module, manifest, data = load(checkpoint, manifest_path, seed)
     k = manifest.levels
     train_truth = torch.cat([target for _, target in data.train_dataloader()]).numpy()
     prior = np.bincount(train_truth, minlength=k) / len(train_truth)

@@ -8,7 +8,9 @@ depends on it). The encoder runs once per image and the head T times (the paper'
 enead.classifier.uncertainty); the override for any G is then ``u > G -> hardest``, so
 every G is read off one pass. Prints, per G, accuracy and safe rate (predicted level >=
 true) on the validation and the test images and the test accuracy per true level, and
-the share of images the override moves. An analysis, not a code path: it finds what the
+the share of images the override moves, and the G that ``classifier.mc.threshold_rule=
+validation`` would calibrate on the validation images for a few moved shares (the MC
+passes seeded, so a rerun prints the same). An analysis, not a code path: it finds what the
 paper's G = 0.02 costs on this model before anything is changed.
 """
 
@@ -23,8 +25,10 @@ from enead.classifier.datamodule import ScenarioImageDataModule
 from enead.classifier.dataset import ImageManifest
 from enead.classifier.experiment import _mc_test
 from enead.classifier.model import DifficultyClassifier
+from enead.classifier.uncertainty import calibrated_threshold
 
 GRID = (0.0, 0.005, 0.01, 0.02, 0.03, 0.05, 0.08, 0.12, float("inf"))
+MOVED_SHARES = (0.01, 0.02, 0.05, 0.10)
 
 
 def rates(decision, truth: torch.Tensor, threshold: float, hardest: int) -> dict[str, object]:
@@ -40,12 +44,20 @@ def rates(decision, truth: torch.Tensor, threshold: float, hardest: int) -> dict
     }
 
 
-def main(checkpoint: str, manifest_path: str, seed: int = 0) -> None:
+def load(checkpoint: str, manifest_path: str, seed: int):
+    """(the trained classifier, its manifest, its splits as the run made them): the inputs
+    of this folder's classifier analyses (also level_confusions.py)."""
     torch.set_num_threads(2)
+    torch.manual_seed(seed)  # the MC passes' dropout masks
     module = DifficultyClassifier.load_from_checkpoint(checkpoint, map_location="cpu")
     manifest = ImageManifest.load(manifest_path)
     data = ScenarioImageDataModule(manifest, 64, 0.1, seed)
     data.setup()
+    return module, manifest, data
+
+
+def main(checkpoint: str, manifest_path: str, seed: int = 0) -> None:
+    module, manifest, data = load(checkpoint, manifest_path, seed)
     hardest = manifest.levels - 1
     splits = {
         "val": _mc_test(module, data.val_dataloader()),
@@ -66,6 +78,11 @@ def main(checkpoint: str, manifest_path: str, seed: int = 0) -> None:
             f"{threshold:<8g} {val['accuracy']:.3f}    {val['safe']:.3f}     "
             f"{test['accuracy']:.3f}     {test['safe']:.3f}      {test['moved']:.3f}  {levels}"
         )
+    calibrated = {m: calibrated_threshold(*splits["val"], m) for m in MOVED_SHARES}
+    print(
+        "validation-calibrated G by moved_share: "
+        + ", ".join(f"{m:g}: {g:.4f}" for m, g in calibrated.items())
+    )
 
 
 if __name__ == "__main__":

@@ -98,7 +98,8 @@ def _training_seed(episode: dict[str, Any]) -> Any:
     return episode["seed"][0]  # (training seed, episode seed): see _episodes
 
 
-def _reading(ci95: list[float | None]) -> str | None:
+def reading(ci95: list[float | None]) -> str | None:
+    """What a difference's interval says against 0: lower, higher or not distinguishable."""
     said = intervals.verdict(ci95, 0.0, "<=")
     return {intervals.MET: LOWER, intervals.NOT_MET: HIGHER}.get(said, said)
 
@@ -139,8 +140,8 @@ def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[s
                     )
                     entry["against_baseline"][metric] = {
                         **result,
-                        "reading": _reading(result["ci95"]),
-                        "over_seeds": {**seeds, "reading": _reading(seeds["ci95"])},
+                        "reading": reading(result["ci95"]),
+                        "over_seeds": {**seeds, "reading": reading(seeds["ci95"])},
                     }
             drive[name] = entry
         out[key] = drive
