@@ -101,10 +101,18 @@ def test_two_devices_train_one_model_and_rank_0_alone_writes(smoke_run, tmp_path
 def test_a_threshold_calibrated_on_validation_is_the_checkpoints_and_the_tests(tmp_path):
     """`classifier.mc.threshold_rule=validation`: G is read off the validation images after
     training, recorded in metrics.json and written into the checkpoint the loop loads; the
-    test decisions use it. Without validation images the run is refused before any work."""
+    test decisions use it. Without validation images the run is refused before any work.
+    The same run refits its head on stage-pooled features (`classifier.head.refit_epochs`,
+    `classifier.encoder.stage_pooling`): the refitted head, its input statistics and its
+    hyperparameters are the checkpoint's, and G is calibrated on it."""
     import torch
 
-    done = run_smoke(tmp_path / "run", "classifier.mc.threshold_rule=validation")
+    done = run_smoke(
+        tmp_path / "run",
+        "classifier.mc.threshold_rule=validation",
+        "classifier.head.refit_epochs=2",
+        "classifier.encoder.stage_pooling=mean_std",
+    )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
     threshold = metrics["mc_threshold"]
@@ -112,6 +120,14 @@ def test_a_threshold_calibrated_on_validation_is_the_checkpoints_and_the_tests(t
     assert threshold["images"] == metrics["dataset"]["val_images"] > 0
     saved = torch.load(tmp_path / "run" / "checkpoints" / "last.ckpt", weights_only=False)
     assert saved["hyper_parameters"]["mc"]["threshold"] == threshold["G"]
+    assert saved["hyper_parameters"]["head"]["refit_epochs"] == 2
+    assert metrics["head_refit"]["epochs"] == 2
+    assert metrics["head_refit"]["images"] == 2 * metrics["dataset"]["train_images"]  # mirrors
+    assert float(saved["state_dict"]["head.0.std"].min()) > 0.0
+    assert not torch.all(saved["state_dict"]["head.0.mean"] == 0)  # set by the refit
+    assert metrics["flops_per_image"] == pytest.approx(
+        metrics["flops"]["encoder"] + 10 * metrics["flops"]["head_per_pass"]
+    )
     refused = run_smoke(
         tmp_path / "refused", "classifier.mc.threshold_rule=validation", "classifier.val_share=0"
     )

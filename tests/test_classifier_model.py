@@ -67,6 +67,17 @@ def test_baseline_encoders_take_the_dataset_image_size(timm_name, kwargs):
     assert features.shape == (2, encoder.num_features)
 
 
+@pytest.mark.parametrize("timm_name", ["swin_tiny_patch4_window7_224", "resnet50"])
+def test_head_takes_the_width_of_timms_catavgmax_pooling(timm_name):
+    """timm's global_pool=catavgmax concatenates average and max pooling: the head's input is
+    twice num_features (a head sized by num_features alone fails on the first batch)."""
+    kwargs = dict(TINY_SWIN) if timm_name.startswith("swin") else {"layers": [1, 1, 1, 1]}
+    net = module(timm_name=timm_name, kwargs={**kwargs, "global_pool": "catavgmax"})
+    assert net.head[0].in_features == 2 * net.encoder.num_features
+    logits = net(torch.randint(0, 256, (2, 3, *HW), dtype=torch.uint8))
+    assert logits.shape == (2, 4)
+
+
 def test_local_pretrained_file_is_loaded(tmp_path):
     source = create_encoder(EncoderSettings(kwargs=TINY_SWIN), HW)
     path = tmp_path / "swin_tiny_local.pth"

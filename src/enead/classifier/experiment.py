@@ -217,7 +217,7 @@ def flops_per_image(module, image_hw: tuple[int, int]) -> dict[str, float]:
     cpu = copy.deepcopy(module).cpu().float().eval()
     image = torch.zeros(1, 3, *image_hw)
     encoder = measure_flops(cpu.encoder, image)
-    head = measure_flops(cpu.head, torch.zeros(1, cpu.encoder.num_features))
+    head = measure_flops(cpu.head, torch.zeros_like(cpu.encoder(image)))
     passes = cpu.hparams.mc["passes"]
     return {
         "encoder": float(encoder),
@@ -231,17 +231,18 @@ def _reference_flops(
 ) -> float:
     """FLOPs per image of the same encoder at its standard 224 x 224 input (comparable with
     published figures)."""
-    from enead.classifier.model import create_encoder, make_head
+    from enead.classifier.model import create_encoder, make_head, pooled_width
     from enead.energy.flops import measure_flops
 
     net = create_encoder(
         EncoderSettings(**{**asdict(encoder), "pretrained": False, "pretrained_file": None}),
         (224, 224),
     ).eval()
-    mlp = make_head(net.num_features, head.hidden, head.dropout, levels).eval()
+    width = pooled_width(net, (224, 224))
+    mlp = make_head(width, head.hidden, head.dropout, levels).eval()
     return float(
         measure_flops(net, torch.zeros(1, 3, 224, 224))
-        + passes * measure_flops(mlp, torch.zeros(1, net.num_features))
+        + passes * measure_flops(mlp, torch.zeros(1, width))
     )
 
 
@@ -325,6 +326,15 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         # Lightning's DDP runs this command once per extra device; the replicas hold the
         # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
         return None
+    refit = None
+    if settings.head.refit_epochs:
+        from enead.classifier.head_refit import refit_head
+
+        refit = refit_head(
+            module, data.train_dataloader(), settings.head.refit_epochs, settings.batch_size,
+            context.seed,
+        )  # fmt: skip
+        trainer.save_checkpoint(last)
     threshold = _threshold(module, data, settings.mc, trainer, last)
     decision, truth = _mc_test(module, data.test_dataloader())
     matrix = confusion(truth, decision.level, manifest.levels)
@@ -345,6 +355,7 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
             "test_images": len(data.test_set),
         },
         "mc_threshold": threshold,
+        "head_refit": refit,
         "test": _test_metrics(decision, truth, data.test_scenarios, matrix),
         "reference": {
             "condition_oracle_accuracy": condition_oracle_accuracy(manifest),

@@ -30,6 +30,15 @@ class EncoderSettings:
     pretrained_file: str | None = spec(
         None, help="a local checkpoint loaded as timm's pretrained weights (pretrained_cfg_overlay)"
     )
+    stage_pooling: str = spec(
+        "none",
+        help="what the head sees: `none` = the encoder's pooled features (the paper's); "
+        "`mean_std` = those plus every earlier stage's feature map pooled to its mean and "
+        "standard deviation over positions (timm forward_intermediates; no extra encoder "
+        "compute): global contrast and brightness, which the last stage's pooled features "
+        "carry poorly when trained from scratch (docs/classifier.md)",
+        choices=["none", "mean_std"],
+    )
 
 
 @dataclass
@@ -37,6 +46,14 @@ class HeadSettings:
     hidden: list[int] = spec([256, 128, 64], help="hidden units of the MLP's linear layers")
     dropout: float = spec(
         0.5, help="dropout rate (training and MC passes)", min=0.0, exclusive_max=1.0
+    )
+    refit_epochs: int = spec(
+        0,
+        help="after training, re-initialise the head behind a fixed standardisation of its "
+        "input and fit it for this many epochs on the frozen encoder's features (decoupled "
+        "classifier re-training, enead.classifier.head_refit); 0 = the paper's joint training "
+        "only",
+        min=0,
     )
 
 
@@ -61,6 +78,26 @@ class McSettings:
     )
 
 
+class StagePooledEncoder(nn.Module):
+    """A timm encoder whose pooled features are followed by each earlier stage's mean and
+    standard deviation over positions: [pool(last), mean_1, std_1, ..., mean_{S-1},
+    std_{S-1}]. The encoder's own forward path, once (``forward_intermediates``)."""
+
+    def __init__(self, encoder: nn.Module) -> None:
+        super().__init__()
+        self.encoder = encoder
+        stages = encoder.feature_info[:-1]
+        self.num_features = int(encoder.num_features) + 2 * sum(s["num_chs"] for s in stages)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        final, stages = self.encoder.forward_intermediates(x)
+        pooled = [self.encoder.forward_head(final, pre_logits=True)]
+        for stage in stages[:-1]:  # NCHW
+            flat = stage.flatten(2)
+            pooled += [flat.mean(dim=2), flat.std(dim=2)]
+        return torch.cat(pooled, dim=1)
+
+
 def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.Module:
     """The timm encoder with its classifier removed (``num_classes=0``: pooled features)."""
     import timm
@@ -82,7 +119,16 @@ def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.M
     default_cfg = timm.models.get_pretrained_cfg(settings.timm_name)
     if default_cfg is not None and default_cfg.fixed_input_size:
         kwargs.setdefault("img_size", tuple(image_hw))
-    return timm.create_model(settings.timm_name, pretrained=pretrained, num_classes=0, **kwargs)
+    encoder = timm.create_model(settings.timm_name, pretrained=pretrained, num_classes=0, **kwargs)
+    return StagePooledEncoder(encoder) if settings.stage_pooling == "mean_std" else encoder
+
+
+def pooled_width(encoder: nn.Module, image_hw: tuple[int, int]) -> int:
+    """Width of the encoder's pooled features, read off one blank image: ``num_features``
+    for timm's default pooling, twice that for ``global_pool=catavgmax`` (average and max
+    concatenated), whatever the encoder keeps its pooling in."""
+    with torch.no_grad():
+        return int(encoder(torch.zeros(1, 3, *image_hw)).shape[1])
 
 
 def balanced_class_weights(labels: torch.Tensor, levels: int) -> list[float]:
@@ -145,7 +191,12 @@ class DifficultyClassifier(pl.LightningModule):
         super().__init__()
         self.save_hyperparameters()
         self.encoder = create_encoder(EncoderSettings(**encoder), tuple(image_hw))
-        self.head = make_head(self.encoder.num_features, head["hidden"], head["dropout"], levels)
+        features = pooled_width(self.encoder, tuple(image_hw))
+        self.head = make_head(features, head["hidden"], head["dropout"], levels)
+        if head.get("refit_epochs", 0) > 0:  # its statistics are set by the refit, then saved
+            from enead.classifier.head_refit import Standardise
+
+            self.head = nn.Sequential(Standardise(features), *self.head)
         self.register_buffer("mean", torch.tensor(mean).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(std).view(1, 3, 1, 1), persistent=False)
         weight = torch.tensor(class_weight, dtype=torch.float32) if class_weight else None
