@@ -25,17 +25,8 @@ import torch
 from override_threshold import load  # this folder (a script)
 from torch import nn
 
-from enead.classifier.model import make_head
-
-
-def encode(module, loader, mirror: bool) -> tuple[torch.Tensor, torch.Tensor]:
-    features, labels = [], []
-    with torch.no_grad():
-        for images, target in loader:
-            for view in (images, images.flip(-1)) if mirror else (images,):
-                features.append(module.encode(view).float())
-                labels.append(target)
-    return torch.cat(features), torch.cat(labels)
+from enead.classifier.head_refit import encode_training_images, fit_head
+from enead.classifier.model import balanced_class_weights
 
 
 def mc_argmax(head: nn.Module, features: torch.Tensor, passes: int = 10) -> np.ndarray:
@@ -46,31 +37,16 @@ def mc_argmax(head: nn.Module, features: torch.Tensor, passes: int = 10) -> np.n
     return p.argmax(dim=1).numpy()
 
 
-def fit_head(features, labels, levels, dropout, optim, epochs, standardise, weights, seed):
-    torch.manual_seed(seed)
-    mean, std = features.mean(0), features.std(0).clamp_min(1e-6)
-    scale = (lambda x: (x - mean) / std) if standardise else (lambda x: x)
-    head = make_head(features.shape[1], [256, 128, 64], dropout, levels)
-    optimiser = torch.optim.AdamW(head.parameters(), lr=optim["lr"],
-                                  weight_decay=optim["weight_decay"])  # fmt: skip
-    steps = epochs * int(np.ceil(len(labels) / 32))
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)
+def refitted(features, labels, levels, dropout, optim, epochs, standardise, weights, seed):
+    """The library's fit_head with one variant's settings, as a predictor."""
     weight = None
     if weights:
-        counts = torch.bincount(labels, minlength=levels).double()
-        weight = (len(labels) / (levels * counts)).float()
-    for _ in range(epochs):
-        order = torch.randperm(len(labels))
-        head.train()
-        for start in range(0, len(labels), 32):
-            rows = order[start : start + 32]
-            loss = nn.functional.cross_entropy(head(scale(features[rows])), labels[rows],
-                                               weight=weight)  # fmt: skip
-            optimiser.zero_grad()
-            loss.backward()
-            optimiser.step()
-            schedule.step()
-    return lambda x: mc_argmax(head, scale(x))
+        weight = torch.tensor(balanced_class_weights(labels, levels), dtype=torch.float32)
+    head = fit_head(
+        features, labels, {"hidden": [256, 128, 64], "dropout": dropout}, levels, optim,
+        (epochs, 32, seed), weight, standardise,
+    )  # fmt: skip
+    return lambda x: mc_argmax(head, x)
 
 
 def report(name: str, predict, splits, levels: int) -> None:
@@ -90,9 +66,9 @@ def main(checkpoint: str, manifest_path: str, seed: int = 0, epochs: int = 8) ->
     module, manifest, data = load(checkpoint, manifest_path, seed)
     module.eval()
     k, optim = manifest.levels, module.hparams.optim
-    train_x, train_y = encode(module, data.train_dataloader(), mirror=True)
-    plain_x, plain_y = encode(module, data.train_dataloader(), mirror=False)
-    test_x, test_y = encode(module, data.test_dataloader(), mirror=False)
+    train_x, train_y = encode_training_images(module, data.train_dataloader(), mirror=True)
+    plain_x, plain_y = encode_training_images(module, data.train_dataloader(), mirror=False)
+    test_x, test_y = encode_training_images(module, data.test_dataloader(), mirror=False)
     splits = ((plain_x, plain_y), (test_x, test_y))
     print(f"{len(plain_y)} training images ({len(train_y)} with mirrors), {len(test_y)} test; "
           f"features {train_x.shape[1]}; heads fitted for {epochs} epochs\n")  # fmt: skip
@@ -107,7 +83,7 @@ def main(checkpoint: str, manifest_path: str, seed: int = 0, epochs: int = 8) ->
         ("dropout 0.5, balanced class weights", 0.5, False, True),
     )
     for name, dropout, standardise, weights in variants:
-        predict = fit_head(train_x, train_y, k, dropout, optim, epochs, standardise, weights, seed)
+        predict = refitted(train_x, train_y, k, dropout, optim, epochs, standardise, weights, seed)
         report(name, predict, splits, k)
     linear = make_pipeline(StandardScaler(), LogisticRegression(max_iter=5000))
     linear.fit(train_x.numpy(), train_y.numpy())

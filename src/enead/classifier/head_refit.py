@@ -53,25 +53,35 @@ def encode_training_images(module, loader, mirror: bool) -> tuple[torch.Tensor, 
     return torch.cat(features), torch.cat(labels)
 
 
-def refit_head(module, loader, epochs: int, batch_size: int, seed: int) -> dict[str, float]:
-    """Re-initialise ``module.head`` (which starts with a :class:`Standardise`) and fit it on
-    the frozen features of ``loader``'s images; returns what it did (for metrics.json)."""
+def fit_head(
+    features: torch.Tensor,
+    labels: torch.Tensor,
+    shape: dict,
+    levels: int,
+    optim: dict,
+    schedule: tuple[int, int, int],
+    weight: torch.Tensor | None = None,
+    standardise: bool = True,
+) -> nn.Sequential:
+    """A head of ``shape`` (``hidden``, ``dropout``) fitted from scratch on fixed features:
+    AdamW with ``optim``'s lr and weight decay, cosine decay over ``schedule`` = (epochs,
+    batch size, seed), cross-entropy with the optional class ``weight``; behind a
+    :class:`Standardise` set to the features' statistics unless ``standardise`` is False."""
     from enead.classifier.model import make_head
 
-    optim, head_settings = module.hparams.optim, module.hparams.head
-    features, labels = encode_training_images(module, loader, optim.get("hflip", 0.0) > 0.0)
+    epochs, batch_size, seed = schedule
     torch.manual_seed(seed)
-    standardise = Standardise(features.shape[1])
-    standardise.set(features)
-    mlp = make_head(
-        features.shape[1], head_settings["hidden"], head_settings["dropout"], module.hparams.levels
+    layers = [*make_head(features.shape[1], shape["hidden"], shape["dropout"], levels)]
+    if standardise:
+        front = Standardise(features.shape[1])
+        front.set(features)
+        layers.insert(0, front)
+    head = nn.Sequential(*layers)
+    optimiser = torch.optim.AdamW(
+        head.parameters(), lr=optim["lr"], weight_decay=optim["weight_decay"]
     )
-    head = nn.Sequential(standardise, *mlp)
-    trained = [p for p in head.parameters() if p.requires_grad]
-    optimiser = torch.optim.AdamW(trained, lr=optim["lr"], weight_decay=optim["weight_decay"])
     steps = epochs * math.ceil(len(labels) / batch_size)
-    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)
-    weight = module.class_weight.cpu() if module.class_weight is not None else None
+    cosine = torch.optim.lr_scheduler.CosineAnnealingLR(optimiser, steps)
     head.train()
     for _ in range(epochs):
         order = torch.randperm(len(labels))
@@ -81,8 +91,20 @@ def refit_head(module, loader, epochs: int, batch_size: int, seed: int) -> dict[
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
-            schedule.step()
-    head.eval()
+            cosine.step()
+    return head.eval()
+
+
+def refit_head(module, loader, epochs: int, batch_size: int, seed: int) -> dict[str, float]:
+    """Replace ``module.head`` by one of the same shape behind a :class:`Standardise`, fitted
+    on the frozen features of ``loader``'s images; returns what it did (for metrics.json)."""
+    optim = module.hparams.optim
+    features, labels = encode_training_images(module, loader, optim.get("hflip", 0.0) > 0.0)
+    weight = module.class_weight.cpu() if module.class_weight is not None else None
+    head = fit_head(
+        features, labels, module.hparams.head, module.hparams.levels, optim,
+        (epochs, batch_size, seed), weight,
+    )  # fmt: skip
     with torch.no_grad():
         accuracy = float((head(features).argmax(dim=1) == labels).float().mean())
     module.head = head.to(module.device)

@@ -126,9 +126,14 @@ def create_encoder(settings: EncoderSettings, image_hw: tuple[int, int]) -> nn.M
 def pooled_width(encoder: nn.Module, image_hw: tuple[int, int]) -> int:
     """Width of the encoder's pooled features, read off one blank image: ``num_features``
     for timm's default pooling, twice that for ``global_pool=catavgmax`` (average and max
-    concatenated), whatever the encoder keeps its pooling in."""
+    concatenated), whatever the encoder keeps its pooling in. In eval mode, so that the
+    probe neither moves BatchNorm statistics nor draws drop-path noise from torch's RNG."""
+    was_training = encoder.training
+    encoder.eval()
     with torch.no_grad():
-        return int(encoder(torch.zeros(1, 3, *image_hw)).shape[1])
+        width = int(encoder(torch.zeros(1, 3, *image_hw)).shape[1])
+    encoder.train(was_training)
+    return width
 
 
 def balanced_class_weights(labels: torch.Tensor, levels: int) -> list[float]:
