@@ -6,6 +6,7 @@ import json
 import re
 
 import pytest
+import torch
 from omegaconf import OmegaConf
 
 from enead.report.table import tabulate
@@ -74,17 +75,23 @@ def test_outputs_and_resume_from_the_last_checkpoint(smoke_run):
 def test_two_devices_train_one_model_and_rank_0_alone_writes(smoke_run, tmp_path):
     """Lightning's DDP on two CPU processes (gloo): the training set is sharded (each rank
     takes half the optimiser steps of one device), and only rank 0 evaluates and writes
-    metrics.json; the helper rank says so in its own log."""
+    metrics.json; the helper rank says so in its own log. The head refit (default) and G's
+    calibration on validation save the checkpoint after training, a collective step under
+    DDP: every rank takes it (rank 0 alone hung there, then failed)."""
     one_device = json.loads((smoke_run[0] / "metrics.json").read_text())
     done = run_smoke(
         tmp_path,
         "classifier.accelerator=cpu",
         "classifier.devices=2",
         "classifier.strategy=ddp",
+        "classifier.mc.threshold_rule=validation",
     )
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-3000:]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     assert metrics["trainer"]["world_size"] == 2
+    assert metrics["head_refit"]["epochs"] > 0 and metrics["mc_threshold"]["rule"] == "validation"
+    saved = torch.load(tmp_path / "checkpoints" / "last.ckpt", weights_only=False)
+    assert saved["hyper_parameters"]["mc"]["threshold"] == metrics["mc_threshold"]["G"]
     assert one_device["trainer"]["world_size"] == 1
     images = metrics["dataset"]["train_images"]
     batch = OmegaConf.load(tmp_path / "config_effective.yaml").classifier.batch_size

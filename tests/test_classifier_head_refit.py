@@ -6,7 +6,12 @@ import torch
 from torch.utils.data import DataLoader, TensorDataset
 
 from enead.classifier.head_refit import Standardise, refit_head
-from enead.classifier.model import DifficultyClassifier, EncoderSettings, create_encoder
+from enead.classifier.model import (
+    DifficultyClassifier,
+    EncoderSettings,
+    StagePooledEncoder,
+    create_encoder,
+)
 
 TINY_SWIN = {"embed_dim": 24, "depths": [1, 1, 1, 1], "num_heads": [1, 1, 1, 1]}
 HW = (32, 64)
@@ -106,3 +111,15 @@ def test_a_refitted_head_loads_from_its_state_dict():
     again.load_state_dict(net.state_dict(), strict=True)
     torch.testing.assert_close(again.head[0].std, net.head[0].std)
     assert not isinstance(module().head[0], Standardise)  # the paper's head by default
+
+
+def test_a_checkpoint_from_before_stage_pooling_loads_as_the_papers_encoder():
+    """Hyperparameters saved before `stage_pooling` existed (no such key) describe the paper's
+    encoder, whatever the option's default is now: its weights load strictly into it."""
+    old = module(stage_pooling="none")
+    hyper = dict(old.hparams)
+    hyper["encoder"] = {k: v for k, v in hyper["encoder"].items() if k != "stage_pooling"}
+    again = DifficultyClassifier(**hyper)
+    assert not isinstance(again.encoder, StagePooledEncoder)
+    again.load_state_dict(old.state_dict(), strict=True)
+    assert EncoderSettings().stage_pooling == "mean_std"  # unlike today's default

@@ -79,13 +79,15 @@ def test_head_takes_the_width_of_timms_catavgmax_pooling(timm_name):
 
 
 def test_local_pretrained_file_is_loaded(tmp_path):
-    source = create_encoder(EncoderSettings(kwargs=TINY_SWIN), HW)
+    """A timm checkpoint (the timm model's own state dict) loads into the timm encoder, which
+    stage pooling (the default) then wraps."""
+    source = create_encoder(EncoderSettings(kwargs=TINY_SWIN, stage_pooling="none"), HW)
     path = tmp_path / "swin_tiny_local.pth"
     torch.save(source.state_dict(), path)
     loaded = create_encoder(EncoderSettings(kwargs=TINY_SWIN, pretrained_file=str(path)), HW)
     for key, value in source.state_dict().items():
-        assert torch.equal(loaded.state_dict()[key], value), key
-    fresh = create_encoder(EncoderSettings(kwargs=TINY_SWIN), HW)
+        assert torch.equal(loaded.encoder.state_dict()[key], value), key
+    fresh = create_encoder(EncoderSettings(kwargs=TINY_SWIN, stage_pooling="none"), HW)
     assert not torch.equal(
         fresh.state_dict()["patch_embed.proj.weight"],
         source.state_dict()["patch_embed.proj.weight"],
@@ -141,3 +143,23 @@ def test_balanced_class_weights_are_sklearns_and_weigh_the_loss():
             float((w * each).sum() / w.sum()), rel=1e-5
         )
         assert plain._step((images, target), "val").item() == pytest.approx(float(each.mean()))
+
+
+@pytest.mark.parametrize("config", ["swin_t", "vit", "mobilenet", "resnet50"])
+def test_every_shipped_encoder_feeds_the_head_its_stage_pooled_features(config):
+    """Each conf/classifier/encoder file as shipped (stage pooling on, at its CI size): the
+    head takes exactly the width the encoder gives, and the earlier stages add 2 x their
+    channels (timm's feature_info) to the pooled features."""
+    from omegaconf import OmegaConf
+
+    from enead.config import config_dir
+
+    file = config_dir() / "classifier" / "encoder" / f"{config}.yaml"
+    shipped = OmegaConf.to_container(OmegaConf.load(file))
+    shipped["kwargs"] = {**shipped["kwargs"], **shipped["tiny_kwargs"]}
+    net = module(**shipped)
+    inner = net.encoder.encoder
+    earlier = sum(stage["num_chs"] for stage in inner.feature_info[:-1])
+    assert net.head[0].in_features == inner.num_features + 2 * earlier
+    logits = net(torch.randint(0, 256, (2, 3, *HW), dtype=torch.uint8))
+    assert logits.shape == (2, 4)

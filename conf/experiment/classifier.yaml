@@ -23,7 +23,7 @@ classifier:
   head:
     hidden: [256, 128, 64]   # paper
     dropout: 0.5             # paper
-    refit_epochs: 0          # > 0: the head refitted on the frozen encoder (docs/classifier.md)
+    refit_epochs: 8          # head refitted on the frozen encoder; 0 = the paper's (docs/classifier.md)
   mc:
     passes: 10               # paper: T = 10
     threshold: 0.02          # paper: G = 0.02

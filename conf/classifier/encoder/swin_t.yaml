@@ -5,4 +5,4 @@ kwargs: {}
 tiny_kwargs: {embed_dim: 24, depths: [1, 1, 1, 1], num_heads: [1, 1, 1, 1]}   # +smoke=ci
 pretrained: false          # these machines cannot reach the hub; see pretrained_file
 pretrained_file: null      # a local timm checkpoint (pretrained_cfg_overlay file=...)
-stage_pooling: none         # mean_std: the head also sees every earlier stage's mean and std
+stage_pooling: mean_std     # the head also sees every earlier stage's mean and std; none = the paper's

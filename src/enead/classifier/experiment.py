@@ -322,10 +322,8 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
     start = time.perf_counter()
     trainer.fit(module, datamodule=data, ckpt_path=str(last) if last.is_file() else None)
     train_s = time.perf_counter() - start
-    if trainer.global_rank != 0:
-        # Lightning's DDP runs this command once per extra device; the replicas hold the
-        # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
-        return None
+    # Every rank refits and calibrates (on the whole, unsharded sets), since saving the
+    # checkpoint is collective under DDP; rank 0's module is the one written and evaluated
     refit = None
     if settings.head.refit_epochs:
         from enead.classifier.head_refit import refit_head
@@ -336,6 +334,10 @@ def run(context: RunContext, settings: Settings) -> dict[str, Any] | None:
         )  # fmt: skip
         trainer.save_checkpoint(last)
     threshold = _threshold(module, data, settings.mc, trainer, last)
+    if trainer.global_rank != 0:
+        # Lightning's DDP runs this command once per extra device; the replicas hold the
+        # same weights after fit, so rank 0 alone evaluates and writes (no racing files)
+        return None
     decision, truth = _mc_test(module, data.test_dataloader())
     matrix = confusion(truth, decision.level, manifest.levels)
     flops = flops_per_image(module, manifest.image_hw)

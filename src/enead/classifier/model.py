@@ -31,12 +31,12 @@ class EncoderSettings:
         None, help="a local checkpoint loaded as timm's pretrained weights (pretrained_cfg_overlay)"
     )
     stage_pooling: str = spec(
-        "none",
-        help="what the head sees: `none` = the encoder's pooled features (the paper's); "
-        "`mean_std` = those plus every earlier stage's feature map pooled to its mean and "
-        "standard deviation over positions (timm forward_intermediates; no extra encoder "
-        "compute): global contrast and brightness, which the last stage's pooled features "
-        "carry poorly when trained from scratch (docs/classifier.md)",
+        "mean_std",
+        help="what the head sees: `mean_std` (default) = the encoder's pooled features plus "
+        "every earlier stage's feature map pooled to its mean and standard deviation over "
+        "positions (timm forward_intermediates; no extra encoder compute): global contrast "
+        "and brightness, which the last stage's pooled features carry poorly when trained "
+        "from scratch (docs/classifier.md); `none` = the pooled features only (the paper's)",
         choices=["none", "mean_std"],
     )
 
@@ -48,11 +48,11 @@ class HeadSettings:
         0.5, help="dropout rate (training and MC passes)", min=0.0, exclusive_max=1.0
     )
     refit_epochs: int = spec(
-        0,
+        8,
         help="after training, re-initialise the head behind a fixed standardisation of its "
         "input and fit it for this many epochs on the frozen encoder's features (decoupled "
-        "classifier re-training, enead.classifier.head_refit); 0 = the paper's joint training "
-        "only",
+        "classifier re-training, enead.classifier.head_refit; docs/classifier.md); 0 = the "
+        "paper's joint training only",
         min=0,
     )
 
@@ -195,6 +195,8 @@ class DifficultyClassifier(pl.LightningModule):
         computed from the training images by :func:`balanced_class_weights`), None = 1."""
         super().__init__()
         self.save_hyperparameters()
+        # a checkpoint saved before stage pooling existed (4826d99) was the paper's encoder
+        encoder = {"stage_pooling": "none", **encoder}
         self.encoder = create_encoder(EncoderSettings(**encoder), tuple(image_hw))
         features = pooled_width(self.encoder, tuple(image_hw))
         self.head = make_head(features, head["hidden"], head["dropout"], levels)
