@@ -34,23 +34,18 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
-from override_threshold import load  # this folder (a script)
+from in_loop_threshold import cluster_interval  # this folder (scripts)
+from override_threshold import load
 
 from enead.classifier.experiment import _mc_test
 
 
-def cluster_share(clusters: list[np.ndarray], resamples: int, seed: int = 0) -> list[float]:
-    """[share, low, high]: the pooled mean of 0/1 values and its 95 % percentile interval,
-    clusters (a scenario's images, a route's classifications) resampled whole."""
-    sums = np.array([c.sum() for c in clusters], dtype=float)
-    sizes = np.array([len(c) for c in clusters], dtype=float)
-    share = float(sums.sum() / sizes.sum()) if sizes.sum() else float("nan")
-    if len(clusters) < 2:
-        return [share, share, share]
-    picks = np.random.default_rng(seed).integers(0, len(clusters), (resamples, len(clusters)))
-    boot = sums[picks].sum(axis=1) / np.maximum(sizes[picks].sum(axis=1), 1.0)
-    low, high = np.quantile(boot, [0.025, 0.975])
-    return [share, float(low), float(high)]
+def cluster_share(clusters: list[np.ndarray], resamples: int) -> list[float]:
+    """[share, low, high]: the pooled mean of 0/1 values and its 95 % interval, clusters (a
+    scenario's images, a route's classifications) resampled whole (in_loop_threshold's)."""
+    per_cluster = np.array([[c.sum(), len(c)] for c in clusters], dtype=float)
+    share = float(per_cluster[:, 0].sum() / per_cluster[:, 1].sum())
+    return [share, *cluster_interval(per_cluster, resamples)]
 
 
 def test_rows(checkpoint: str, manifest_path: str, seed: int) -> list[dict]:
