@@ -57,6 +57,48 @@ def _mask(tile, colour, tolerance=3.0):
     return np.all(np.abs(tile.astype(float) - colour) <= tolerance, axis=-1)
 
 
+def crowded_clip(frames: int, boxes: int, seed: int) -> Clip:
+    """``frames`` frames of ``boxes`` random vehicles each, near and far, ahead, beside and
+    behind (some inside a camera's near plane), any yaw, the ego in changing lanes."""
+    rng = np.random.default_rng(seed)
+    n = frames * boxes
+    f = np.arange(frames, dtype=float)
+    size = [rng.uniform(1.7, 2.6, n), rng.uniform(3.8, 12.0, n), rng.uniform(1.4, 3.5, n)]
+    return Clip(
+        f * 0.05,
+        np.zeros((frames, 2)),
+        np.zeros(frames),
+        np.full(frames, 25.0),
+        np.zeros(frames),
+        rng.integers(0, 3, frames).astype(np.int8),
+        rng.uniform(-0.8, 0.8, frames),
+        rng.uniform(0.0, 500.0, frames),
+        np.arange(0, n + 1, boxes, dtype=np.int64),
+        np.column_stack([rng.uniform(-50, 50, n), rng.uniform(-12, 12, n), np.full(n, 0.8)]),
+        np.column_stack(size),
+        rng.uniform(-np.pi, np.pi, n),
+        np.zeros((n, 2)),
+        rng.integers(0, 3, n).astype(np.int8),
+        rng.integers(0, 10_000, n),
+        np.zeros(n),
+        np.zeros(n),
+        np.zeros(1),
+        np.zeros(2),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("lanes, tile", [(3, (24, 32)), (2, (48, 64)), (4, (16, 24))])
+def test_the_renderer_gives_its_reference_images_bit_for_bit(lanes, tile):
+    """The classifier was trained on these images: sharing the background's and the boxes'
+    work across cameras must not move a pixel (tests/reference_render.py is the code before)."""
+    from .reference_render import render as reference
+
+    renderer = SurroundRenderer(RoadGeometry(lanes, 3.75), tile)
+    clip = crowded_clip(12, 14, seed=lanes)
+    for frame in range(clip.frames):
+        assert np.array_equal(renderer.render(clip, frame), reference(renderer, clip, frame))
+
+
 def test_a_box_ahead_projects_where_the_pinhole_model_puts_it():
     renderer = SurroundRenderer(RoadGeometry(3, 3.75), TILE)
     distance, size = 20.0, (2.46, 6.74, 2.73)

@@ -53,6 +53,33 @@ def test_mc_predict_encodes_once_and_runs_the_head_t_times():
     assert torch.all(calm.uncertainty == 0) and torch.equal(calm.level, calm.raw_level)
 
 
+def test_mc_predict_gives_the_whole_model_toggled_forms_numbers_and_restores_training():
+    """The loop's form toggles only the head's dropout; the reference puts the whole model in
+    eval, the head's dropout in train, and back: the same masks, the same probabilities."""
+    from enead.classifier.uncertainty import mc_dropout_decision
+
+    net = module()
+    images = torch.randint(0, 256, (3, 3, *HW), dtype=torch.uint8)
+    for training in (False, True):
+        net.train(training)
+        modes = [m.training for m in net.modules()]
+        torch.manual_seed(1)
+        decision = net.mc_predict(images)
+        assert [m.training for m in net.modules()] == modes
+        torch.manual_seed(1)
+        net.eval()
+        with torch.no_grad():
+            features = net.encode(images).float()
+            for m in net.head.modules():
+                if isinstance(m, torch.nn.Dropout):
+                    m.train()
+            reference = torch.stack([torch.softmax(net.head(features), 1) for _ in range(10)])
+        net.train(training)
+        expected = mc_dropout_decision(reference, 0.02)
+        assert torch.equal(decision.mean_probability, expected.mean_probability)
+        assert torch.equal(decision.uncertainty, expected.uncertainty)
+
+
 @pytest.mark.parametrize(
     "timm_name, kwargs",
     [

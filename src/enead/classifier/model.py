@@ -251,16 +251,24 @@ class DifficultyClassifier(pl.LightningModule):
         """Encode once, run the head T times with dropout active, apply the paper's rule
         (``threshold``: G, by default the trained model's ``mc.threshold``)."""
         was_training = self.training
-        self.eval()
+        if was_training:  # eval() walks every module: in the loop, the model is in eval
+            self.eval()
         features = self.encode(images).float()
-        for module in self.head.modules():
-            if isinstance(module, nn.Dropout):
-                module.train()  # only the head's dropout: the encoder stays deterministic
+        head = self.head.float()  # once, not per pass (it walks the head's modules)
+        dropouts = [m for m in head.modules() if isinstance(m, nn.Dropout)]
+        for module in dropouts:
+            module.train()  # only the head's dropout: the encoder stays deterministic
         passes = self.hparams.mc["passes"]
-        probabilities = torch.stack(
-            [torch.softmax(self.head.float()(features), dim=1) for _ in range(passes)]
-        )
-        self.train(was_training)
+        try:
+            probabilities = torch.stack(
+                [torch.softmax(head(features), dim=1) for _ in range(passes)]
+            )
+        finally:
+            if was_training:
+                self.train()
+            else:
+                for module in dropouts:
+                    module.eval()
         if threshold is None:
             threshold = self.hparams.mc["threshold"]
         return mc_dropout_decision(probabilities, threshold)

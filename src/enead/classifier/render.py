@@ -48,6 +48,7 @@ CAR_PAINTS = np.array(
 )
 # Face shading (Lambert-like, light from above-front): top, sides, front/back.
 SHADE_TOP, SHADE_SIDE, SHADE_END = 1.0, 0.7, 0.82
+_EYE = np.array([0.0, 0.0, CAMERA_HEIGHT_M])  # the cameras' centre, ego frame
 
 
 @dataclass(frozen=True)
@@ -70,19 +71,38 @@ def _rotation(yaw_deg: float) -> NDArray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+@dataclass(frozen=True)
+class _CameraBackground:
+    """What a camera's background takes from its rays alone, computed once: the sky, which
+    pixels see the ground, where (x, y) and how far (t), and the markings' faded colour."""
+
+    sky: NDArray  # (H, W, 3) float RGB of every pixel as sky
+    ground: NDArray  # (H, W) bool
+    x: NDArray  # (H, W) ground point, ego frame
+    y: NDArray
+    marking_colour: NDArray  # (H, W, 3)
+
+    @classmethod
+    def of(cls, rays_ego: NDArray) -> _CameraBackground:
+        h, w, _ = rays_ego.shape
+        sky = np.empty((h, w, 3))
+        dz = rays_ego[..., 2]
+        elevation = np.clip(dz / np.hypot(rays_ego[..., 0], rays_ego[..., 1]), 0.0, 1.0)[..., None]
+        sky[:] = SKY_HORIZON + (SKY_TOP - SKY_HORIZON) * np.sqrt(elevation)
+        ground = dz < -1e-6
+        t = np.where(ground, CAMERA_HEIGHT_M / np.maximum(-dz, 1e-6), 0.0)
+        # Fade distant markings into the asphalt: a pixel there covers more than a line's width.
+        fade = np.clip(1.0 - (t - 25.0) / 60.0, 0.0, 1.0)[..., None]
+        colour = ASPHALT + (MARKING - ASPHALT) * fade
+        return cls(sky, ground, rays_ego[..., 0] * t, rays_ego[..., 1] * t, colour)
+
+
 def _background(
-    rays_ego: NDArray, road: RoadGeometry, lane: int, offset_m: float, position_m: float
+    camera: _CameraBackground, road: RoadGeometry, lane: int, offset_m: float, position_m: float
 ) -> NDArray:
     """Sky, road with markings and grass for every pixel (float RGB)."""
-    h, w, _ = rays_ego.shape
-    image = np.empty((h, w, 3))
-    dz = rays_ego[..., 2]
-    elevation = np.clip(dz / np.hypot(rays_ego[..., 0], rays_ego[..., 1]), 0.0, 1.0)[..., None]
-    image[:] = SKY_HORIZON + (SKY_TOP - SKY_HORIZON) * np.sqrt(elevation)
-    ground = dz < -1e-6
-    t = np.where(ground, CAMERA_HEIGHT_M / np.maximum(-dz, 1e-6), 0.0)
-    x = rays_ego[..., 0] * t
-    y = rays_ego[..., 1] * t
+    image = camera.sky.copy()
+    ground, x, y = camera.ground, camera.x, camera.y
     # Lateral position from the road's right edge (the ego is in lane `lane`, 0 = rightmost).
     from_right = y + (lane + 0.5) * road.lane_width_m + offset_m
     on_road = ground & (from_right >= 0.0) & (from_right <= road.lanes * road.lane_width_m)
@@ -93,9 +113,7 @@ def _background(
     edge = (line_index == 0) | (line_index == road.lanes)
     dashed = np.mod(x + position_m, DASH_PERIOD_M) < DASH_LENGTH_M
     marking = on_road & near_line & (edge | dashed)
-    # Fade distant markings into the asphalt: a pixel there covers more than a line's width.
-    fade = np.clip(1.0 - (t - 25.0) / 60.0, 0.0, 1.0)[..., None]
-    image[marking] = (ASPHALT + (MARKING - ASPHALT) * fade)[marking]
+    image[marking] = camera.marking_colour[marking]
     return image
 
 
@@ -140,7 +158,7 @@ class SurroundRenderer:
             rotation = _rotation(yaw)
             rays = _rays(fov, width, height) @ rotation.T  # in the ego frame
             focal = (width / 2.0) / np.tan(np.radians(fov) / 2.0)
-            self.cameras.append((name, rotation, rays, focal))
+            self.cameras.append((name, rotation, _CameraBackground.of(rays), focal))
 
     @property
     def image_hw(self) -> tuple[int, int]:
@@ -153,41 +171,50 @@ class SurroundRenderer:
         v = height / 2.0 - focal * cam[:, 2] / cam[:, 0]
         return np.column_stack([u, v]), cam[:, 0]
 
-    def _tile(self, clip: Clip, frame: int, camera) -> NDArray:
-        _, rotation, rays, focal = camera
+    def _vehicles(self, clip: Clip, frame: int) -> list[tuple]:
+        """The frame's vehicles far to near (painter's order), each once for all cameras:
+        its corners, colour, and each face's corners, shade and outward normal."""
+        rows = clip.frame_slice(frame)
+        centers = clip.box_center[rows]
+        sizes, yaws = clip.box_size_wlh[rows], clip.box_yaw_rad[rows]
+        classes, tracks = clip.box_class[rows], clip.box_track[rows]
+        vehicles = []
+        for index in np.argsort(-np.linalg.norm(centers[:, :2], axis=1)):
+            corners = _corners(centers[index], sizes[index], yaws[index])
+            box_center = corners.mean(axis=0)
+            faces = []
+            for face, shade in FACES:
+                face_mean = corners[list(face)].mean(axis=0)
+                faces.append((list(face), shade, face_mean - box_center, face_mean - _EYE))
+            colour = _colour(int(classes[index]), int(tracks[index]))
+            vehicles.append((corners, colour, faces))
+        return vehicles
+
+    def _tile(self, clip: Clip, frame: int, camera, vehicles: list[tuple]) -> NDArray:
+        _, rotation, background, focal = camera
         image = _background(
-            rays,
+            background,
             self.road,
             int(clip.ego_lane[frame]),
             float(clip.ego_lateral_offset_m[frame]),
             float(clip.ego_road_position_m[frame]),
         )
-        rows = clip.frame_slice(frame)
-        centers = clip.box_center[rows]
-        order = np.argsort(-np.linalg.norm(centers[:, :2], axis=1))  # painter's: far first
         scale = 16  # cv2 draws with 4 fractional bits: sub-pixel polygon edges
-        for index in order:
-            corners = _corners(
-                centers[index], clip.box_size_wlh[rows][index], clip.box_yaw_rad[rows][index]
-            )
+        for corners, colour, faces in vehicles:
             uv, depth = self._project(corners, rotation, focal)
             if np.any(depth < NEAR_M):
                 continue  # partly behind this camera: a neighbouring camera shows it
-            colour = _colour(int(clip.box_class[rows][index]), int(clip.box_track[rows][index]))
-            eye = np.array([0.0, 0.0, CAMERA_HEIGHT_M])
-            box_center = corners.mean(axis=0)
-            for face, shade in FACES:
-                face_points = corners[list(face)]
-                normal = face_points.mean(axis=0) - box_center
-                if np.dot(normal, face_points.mean(axis=0) - eye) >= 0.0:
+            for face, shade, normal, to_face in faces:
+                if np.dot(normal, to_face) >= 0.0:
                     continue  # faces away from the camera
-                polygon = np.rint(uv[list(face)] * scale).astype(np.int32)
+                polygon = np.rint(uv[face] * scale).astype(np.int32)
                 cv2.fillConvexPoly(image, polygon, (colour * shade).tolist(), cv2.LINE_AA, 4)
         return image
 
     def render(self, clip: Clip, frame: int) -> NDArray:
         if not 0 <= frame < clip.frames:
             raise IndexError(f"frame {frame} is outside the clip's {clip.frames} frames")
-        tiles = [self._tile(clip, frame, camera) for camera in self.cameras]
+        vehicles = self._vehicles(clip, frame)
+        tiles = [self._tile(clip, frame, camera, vehicles) for camera in self.cameras]
         mosaic = np.vstack([np.hstack(tiles[:3]), np.hstack(tiles[3:])])
         return np.clip(np.rint(mosaic), 0, 255).astype(np.uint8)
