@@ -88,6 +88,65 @@ def test_predicted_levels_switch_the_configuration_and_count_every_flop(tmp_path
     assert episode["perception_flops"] == pytest.approx(detector + 9e9, rel=0.02)
 
 
+def _dictionary(path, answers: dict[float, list[dict]]):
+    """A tuning dictionary of two levels: {requirement: [level 1's knobs, level 2's]}."""
+    import yaml
+
+    instances = [
+        {
+            "overrides": [f"tune.level={level}"],
+            "dictionary": {
+                str(r): {f"tune.{k}": v for k, v in by_level[level - 1].items()}
+                for r, by_level in answers.items()
+            },
+        }
+        for level in (1, 2)
+    ]
+    path.write_text(yaml.safe_dump({"instances": instances}))
+    return path
+
+
+@pytest.mark.sumo
+def test_requirements_with_one_configuration_map_drive_the_same_episodes(tmp_path, small_levels):
+    """The premise of driving each configuration map once (the requirements stage): an
+    end-to-end drive reads its requirement only through the dictionary's lookup."""
+    from enead.pipeline.requirement_drives import shared_requirements
+
+    other = {"model": "bevfusion_e", "skip": 1, "interpolation": "linear"}
+    dictionary = _dictionary(
+        tmp_path / "dictionary.yaml",
+        {0.69: [CHEAP, FULL], 0.7: [CHEAP, FULL], 0.71: [other, FULL]},
+    )
+    thresholds = {"A1": 0.69, "A2": 0.7, "A3": 0.71}
+    assert shared_requirements(dictionary, thresholds) == {"A2": "A1"}
+    episodes = {}
+    for name, requirement in thresholds.items():
+        source = ScriptedLevels([1, 2, 2, 1, 1, 2, 1, 1, 1], period_s=1.0)
+        env = predicted_env(
+            tmp_path, source, small_levels(2), dictionary=str(dictionary), requirement=requirement
+        )
+        try:
+            episodes[name] = drive(env)
+        finally:
+            env.close()
+    assert episodes["A1"] == episodes["A2"]
+    assert episodes["A1"] != episodes["A3"]  # another configuration drives otherwise
+
+
+def test_a_shared_requirement_gets_the_driven_ones_metrics_relabelled(tmp_path):
+    from enead.pipeline.requirement_drives import write_shared
+
+    driven = {"perception": {"requirement": 0.73}, "test": {"overall": {"ene_p": 0.2}}}
+    (tmp_path / "A5").mkdir()
+    (tmp_path / "A5" / "metrics.json").write_text(json.dumps(driven))
+    thresholds = {"A5": 0.73, "A6": 0.74}
+    write_shared(tmp_path, {"A6": "A5"}, thresholds)
+    shared = json.loads((tmp_path / "A6" / "metrics.json").read_text())
+    assert shared == {**driven, "perception": {"requirement": 0.74}, "drives_of": "A5"}
+    with pytest.raises(ValueError, match="not A6's 0.75"):  # a stale folder is refused
+        write_shared(tmp_path, {"A7": "A6"}, {"A6": 0.75, "A7": 0.76})
+
+
 @pytest.mark.sumo
 def test_dwell_time_holds_a_configuration_against_rapid_switching(tmp_path, small_levels):
     flapping = [1, 2, 1, 2, 1, 2, 1, 2, 1]

@@ -49,6 +49,9 @@ class Stage:
     module_args: tuple[str, ...] = ()
     smoke_args: tuple[str, ...] = ()  # instead of module_args under --smoke: its CI sizes
     marker: str | None = None  # the file whose presence means the stage finished
+    # jobs are accuracy requirements (the override accuracy.default): each distinct
+    # configuration map of the dictionary is driven once (enead.pipeline.requirement_drives)
+    one_drive_per_configuration_map: bool = False
 
     def finished(self, folder: Path) -> bool:
         if self.marker:
@@ -125,6 +128,7 @@ STAGES = (
         recipe="accuracy_requirements",
         jobs=REQUIREMENTS,
         inputs=_END_TO_END_INPUTS,
+        one_drive_per_configuration_map=True,
     ),
 )
 
@@ -236,7 +240,11 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
         options = [a for k, r in stage.inputs for a in (f"--{k}", str(folder.parent / r))]
         command = [sys.executable, "-m", *key["module"], *options, "--out", str(folder)]
     elif stage.recipe:  # the recipe names the experiment; ours must agree
-        command = sweep.command(stage.recipe, [*overrides[1:], f"hydra.sweep.dir={folder}"])
+        extra = [*overrides[1:], f"hydra.sweep.dir={folder}"]
+        if stage.one_drive_per_configuration_map:
+            shared, thresholds = _shared_requirements(stage, folder, smoke)
+            extra.append("accuracy.default=" + ",".join(j for j in stage.jobs if j not in shared))
+        command = sweep.command(stage.recipe, extra)
         if f"+experiment={stage.experiment}" not in command:
             raise SystemExit(f"sweeps/{stage.recipe}.yaml does not run {stage.experiment}")
     elif stage.sweep:
@@ -251,11 +259,32 @@ def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
     else:
         command = [sys.executable, "-m", "enead.train", *overrides, f"hydra.run.dir={folder}"]
     done = subprocess.run(command)
+    if done.returncode == 0 and stage.one_drive_per_configuration_map:
+        from enead.pipeline.requirement_drives import write_shared
+
+        write_shared(folder, shared, thresholds)
     if done.returncode != 0 or not stage.finished(folder):
         raise SystemExit(f"stage {stage.name} failed (exit {done.returncode}); see {folder}")
     seconds = time.perf_counter() - start
     timing.write_text(json.dumps({"seconds": seconds}) + "\n")
     return "done", seconds
+
+
+def _shared_requirements(
+    stage: Stage, folder: Path, smoke: bool
+) -> tuple[dict[str, str], dict[str, float]]:
+    """({requirement: the requirement whose drives it shares}, {requirement: NDS}) of a
+    stage whose jobs are the accuracy requirements, from its dictionary input."""
+    from enead.pipeline.requirement_drives import requirement_thresholds, shared_requirements
+
+    thresholds = requirement_thresholds(
+        [f"+experiment={stage.experiment}", *(["+smoke=ci"] if smoke else [])]
+    )
+    thresholds = {job: thresholds[job] for job in stage.jobs}
+    shared = shared_requirements(folder.parent / DICTIONARY, thresholds)
+    if shared:
+        print(f"  drives shared (same configuration at every level): {shared}", flush=True)
+    return shared, thresholds
 
 
 def _file_hash(path: Path) -> str:

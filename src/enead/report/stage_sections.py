@@ -46,6 +46,17 @@ def requirements_section(lines, summary, figures, tables) -> None:
         for name, v in requirements.items()
     ]
     lines += _table(header, rows)
+    shared = {n: v["drives_of"] for n, v in requirements.items() if v.get("drives_of")}
+    if shared:
+        lines += [
+            "Driven once per configuration map: "
+            + ", ".join(
+                f"{n} has {d}'s configuration at every level (its drives)"
+                for n, d in shared.items()
+            )
+            + ".",
+            "",
+        ]
     _csv(
         tables / "requirements.csv",
         header,

@@ -139,6 +139,9 @@ def summarise(root: Path) -> dict[str, Any]:
         overall = metrics["test"]["overall"]
         requirements[name] = {
             "threshold": metrics["perception"]["requirement"],
+            # the requirement whose drives these are (the same configuration at every
+            # level, enead.pipeline.requirement_drives); null: driven on its own
+            "drives_of": metrics.get("drives_of"),
             **_pick(overall),
         }
     requirements = dict(sorted(requirements.items()))
