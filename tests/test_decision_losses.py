@@ -178,3 +178,72 @@ def test_soft_update_moves_targets_by_tau():
     for key, target in loss.target_actor_network_params.items(True, True):
         online = loss.actor_network_params[key]
         assert torch.allclose(target, 0.99 * before[key] + 0.01 * online, atol=1e-6)
+
+
+class _SwapPerCall:
+    """The losses as they were before their networks were bound once (bf5d698): each call
+    swaps its parameter set into the module with tensordict's ``to_module`` context."""
+
+    def _params(self, network: str, which: str):
+        params = getattr(self, f"{'target_' if which == 'target' else ''}{network}_params")
+        return params.detach() if which == "detached" else params
+
+    def _actor(self, which, observation):
+        with self._params("actor_network", which).to_module(self.actor_network):
+            return self.actor_network(observation)
+
+    def _critic(self, which, observation, x):
+        with self._params("value_network", which).to_module(self.value_network):
+            return self.value_network(observation, x)
+
+
+class _SwappingPDQN(_SwapPerCall, PDQNLoss):
+    pass
+
+
+class _SwappingPDDPG(_SwapPerCall, PDDPGLoss):
+    pass
+
+
+def _train(loss, updates: int) -> list[float]:
+    """``updates`` critic and actor steps with soft target updates, as the module does."""
+    actor_optim = torch.optim.Adam(loss.actor_network_params.values(True, True), lr=1e-2)
+    critic_optim = torch.optim.Adam(loss.value_network_params.values(True, True), lr=1e-2)
+    losses = []
+    for step in range(updates):
+        data = batch(seed=step)
+        value, _ = loss.loss_critic(data)
+        critic_optim.zero_grad()
+        value.backward()
+        critic_optim.step()
+        actor_loss = loss.loss_actor(data)
+        actor_optim.zero_grad()
+        actor_loss.backward()
+        actor_optim.step()
+        loss.soft_update(0.05)
+        losses += [value.item(), actor_loss.item()]
+    return losses
+
+
+@pytest.mark.parametrize("name", ["pdqn", "pddpg"])
+def test_bound_networks_train_bit_for_bit_as_swapping_them_in_per_call(name):
+    """The networks bound once see every optimiser and soft-update step in place: 30 updates
+    give the swap-per-call form's losses and parameters exactly (and a state reloaded into
+    new tensors is picked up)."""
+    make = {
+        "pdqn": lambda loss_class: loss_class(*networks(), gamma=0.9, target_penalty=0.4),
+        "pddpg": lambda loss_class: loss_class(
+            CollapsedActor(OBS, K, P, 8), CollapsedCritic(OBS, K, P, 8), gamma=0.9
+        ),
+    }[name]
+    swapping = {"pdqn": _SwappingPDQN, "pddpg": _SwappingPDDPG}[name]
+    bound = {"pdqn": PDQNLoss, "pddpg": PDDPGLoss}[name]
+    torch.manual_seed(3)
+    reference = make(swapping)
+    torch.manual_seed(3)
+    ours = make(bound)
+    assert _train(ours, 30) == _train(reference, 30)
+    for key, value in reference.state_dict().items():
+        assert torch.equal(ours.state_dict()[key], value), key
+    moved = copy.deepcopy(ours)  # new tensors: the copy binds them, not the original's
+    assert _train(moved, 5) == _train(copy.deepcopy(reference), 5)

@@ -17,6 +17,8 @@ One core, two named pieces (both 0 is plain P-DQN):
 
 from __future__ import annotations
 
+import copy
+
 import torch
 from tensordict import TensorDict, TensorDictBase, TensorDictParams
 from torch import nn
@@ -51,14 +53,31 @@ class _ActorCriticLoss(LossModule):
         self.convert_to_functional(actor, "actor_network", create_target_params=True)
         self.convert_to_functional(critic, "value_network", create_target_params=True)
         self.gamma = gamma
+        self._bound: dict[tuple[str, str], tuple[tuple[int, ...], nn.Module]] = {}
 
-    def _actor(self, params: TensorDictParams, observation: torch.Tensor) -> torch.Tensor:
-        with params.to_module(self.actor_network):
-            return self.actor_network(observation)
+    def _actor(self, which: str, observation: torch.Tensor) -> torch.Tensor:
+        """The actor under parameter set ``which``: online, target or detached (online's
+        values outside autograd)."""
+        return self._network("actor_network", which)(observation)
 
-    def _critic(self, params, observation: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
-        with params.to_module(self.value_network):
-            return self.value_network(observation, x)
+    def _critic(self, which: str, observation: torch.Tensor, x: torch.Tensor) -> torch.Tensor:
+        return self._network("value_network", which)(observation, x)
+
+    def _network(self, network: str, which: str) -> nn.Module:
+        """A copy of ``network`` holding parameter set ``which`` itself, bound once: swapping
+        the set in per call (tensordict's ``to_module`` context) cost about 0.3 ms a call,
+        more than these small networks' arithmetic. The copy holds the very tensors (the
+        optimiser's and the soft update's in-place steps reach it) and is bound again if
+        they were replaced (a load or a move that made new ones)."""
+        prefix = "target_" if which == "target" else ""
+        params = getattr(self, f"{prefix}{network}_params")
+        pointers = tuple(t.data_ptr() for t in params.values(True, True))
+        bound = self._bound.get((network, which))
+        if bound is None or bound[0] != pointers:
+            module = copy.deepcopy(getattr(self, network))
+            (params.detach() if which == "detached" else params).to_module(module)
+            bound = self._bound[(network, which)] = (pointers, module)
+        return bound[1]
 
     @torch.no_grad()
     def soft_update(self, tau: float) -> None:
@@ -103,22 +122,22 @@ class PDQNLoss(_ActorCriticLoss):
         s_next, r = batch["next", "observation"], batch["next", "reward"].squeeze(-1)
         alive = 1.0 - batch["next", "terminated"].squeeze(-1).float()  # not `truncated`
         with torch.no_grad():
-            x_next = self._actor(self.target_actor_network_params, s_next)
-            q_next = self._critic(self.target_value_network_params, s_next, x_next)
+            x_next = self._actor("target", s_next)
+            q_next = self._critic("target", s_next, x_next)
             q_next = q_next.masked_fill(~batch["next", "action_mask"].bool(), MASKED_Q)
             bootstrap = q_next.max(-1).values
             if self.beta_1:  # EneAD: y = r + gamma (Q' - beta_1 ||x'(s') - a_{t+1}||^2)
                 gap = (x_next - _flat(batch["next_executed_params"])).pow(2).sum(-1)
                 bootstrap = bootstrap - self.beta_1 * gap * batch["has_next_action"].float()
             y = r + self.gamma * alive * bootstrap
-        q = self._critic(self.value_network_params, s, x_t).gather(-1, k.unsqueeze(-1))
+        q = self._critic("online", s, x_t).gather(-1, k.unsqueeze(-1))
         td_error = q.squeeze(-1) - y
         return td_error.pow(2).mean(), td_error.detach()
 
     def loss_actor(self, batch: TensorDictBase) -> torch.Tensor:
         s = batch["observation"]
-        x = self._actor(self.actor_network_params, s)
-        q = self._critic(self.value_network_params.detach(), s, x).sum(-1)  # sum_k Q(s, k, x)
+        x = self._actor("online", s)
+        q = self._critic("detached", s, x).sum(-1)  # sum_k Q(s, k, x)
         (grad,) = torch.autograd.grad(q.sum(), x, retain_graph=True)
         loss = -(inverting_gradients(grad, x.detach()) * x).sum(-1).mean()
         if self.beta_2:  # RP-DQN: stay near the parameters taken
@@ -142,15 +161,15 @@ class PDDPGLoss(_ActorCriticLoss):
         s_next, r = batch["next", "observation"], batch["next", "reward"].squeeze(-1)
         alive = 1.0 - batch["next", "terminated"].squeeze(-1).float()
         with torch.no_grad():
-            a_next = self._actor(self.target_actor_network_params, s_next)
-            bootstrap = self._critic(self.target_value_network_params, s_next, a_next)
+            a_next = self._actor("target", s_next)
+            bootstrap = self._critic("target", s_next, a_next)
             y = r + self.gamma * alive * bootstrap.squeeze(-1)
-        td_error = self._critic(self.value_network_params, s, a_t).squeeze(-1) - y
+        td_error = self._critic("online", s, a_t).squeeze(-1) - y
         return td_error.pow(2).mean(), td_error.detach()
 
     def loss_actor(self, batch: TensorDictBase) -> torch.Tensor:
         s = batch["observation"]
-        a = self._actor(self.actor_network_params, s)
-        q = self._critic(self.value_network_params.detach(), s, a).sum(-1)
+        a = self._actor("online", s)
+        q = self._critic("detached", s, a).sum(-1)
         (grad,) = torch.autograd.grad(q.sum(), a, retain_graph=True)
         return -(inverting_gradients(grad, a.detach()) * a).sum(-1).mean()
