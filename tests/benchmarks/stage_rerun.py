@@ -1,13 +1,14 @@
 """Rerun late stages of a recorded `make reproduce` with this code; time them, compare results.
 
-    .venv/bin/python tests/benchmarks/stage_rerun.py RUN_DIR OUT_DIR [--stages end_to_end requirements]
+    .venv/bin/python tests/benchmarks/stage_rerun.py RUN_DIR OUT_DIR
+        [--stages end_to_end requirements]
 
 Copies what the named stages read from RUN_DIR (the levels, the dictionary and its tuning
 summary, both policies, the classifier's checkpoint) into OUT_DIR, runs each stage as `make
 reproduce` does (enead.reproduce.run_stage: the same recipes, workers and drive sharing),
-and prints its seconds beside the recorded run's, then every job whose metrics differ from
-the recorded job's (timings, ``drives_of`` and the inputs' paths aside). For exact speed-ups of those stages:
-the results must not move, only the seconds.
+and prints its seconds beside the recorded run's, then whether each job's metrics equal the
+recorded job's (timings, ``drives_of`` and the inputs' paths aside). For exact speed-ups of
+those stages: the results must not move, only the seconds.
 """
 
 from __future__ import annotations
