@@ -16,17 +16,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import statistics
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
-HERE = Path(__file__).resolve().parents[2]
+from tree_runs import alternate, train_in_tree  # this folder (a script)
 
 
-def drive(tree: Path, run: Path, out: Path, repeats: int) -> dict:
+def drive(tree: Path, run: Path, out: Path, repeats: int) -> tuple[float, list]:
     overrides = [
         "+experiment=end_to_end",
         "framework=enead",
@@ -38,15 +33,9 @@ def drive(tree: Path, run: Path, out: Path, repeats: int) -> dict:
         f"end_to_end.repeats={repeats}",
         f"hydra.run.dir={out}",
     ]
-    environment = {**os.environ, "PYTHONPATH": str(tree / "src")}
-    subprocess.run(
-        [sys.executable, "-m", "enead.train", *overrides],
-        check=True,
-        env=environment,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    return json.loads((out / "metrics.json").read_text())
+    train_in_tree(tree, overrides)
+    metrics = json.loads((out / "metrics.json").read_text())
+    return metrics["seconds"], metrics["episodes"]
 
 
 def main() -> None:
@@ -56,18 +45,10 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--repeats", type=int, default=1)
     args = parser.parse_args()
-    seconds: dict[str, list[float]] = {"base": [], "this": []}
-    episodes = {}
-    with tempfile.TemporaryDirectory() as scratch:
-        for round_ in range(args.rounds):
-            for name, tree in (("base", args.base.resolve()), ("this", HERE)):
-                out = Path(scratch) / f"{name}-{round_}"
-                metrics = drive(tree, args.run.resolve(), out, args.repeats)
-                seconds[name].append(metrics["seconds"])
-                episodes.setdefault(name, metrics["episodes"])
-                print(f"round {round_ + 1}: {name} {metrics['seconds']:.1f} s", flush=True)
-    base, this = (statistics.median(seconds[k]) for k in ("base", "this"))
-    print(f"median: base {base:.1f} s, this {this:.1f} s, speed-up {base / this:.2f}x")
+    run = args.run.resolve()
+    episodes = alternate(
+        args.base, args.rounds, lambda tree, out: drive(tree, run, out, args.repeats)
+    )
     print("episodes identical:", episodes["base"] == episodes["this"])
 
 

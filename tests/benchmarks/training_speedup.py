@@ -17,16 +17,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import statistics
-import subprocess
-import sys
-import tempfile
 from pathlib import Path
 
 import torch
-
-HERE = Path(__file__).resolve().parents[2]
+from tree_runs import alternate, train_in_tree  # this folder (a script)
 
 
 def train(tree: Path, run: Path, out: Path, frames: int, agent: str) -> tuple[float, dict]:
@@ -43,14 +37,7 @@ def train(tree: Path, run: Path, out: Path, frames: int, agent: str) -> tuple[fl
         "decision.eval_shielded=false",
         f"hydra.run.dir={out}",
     ]
-    environment = {**os.environ, "PYTHONPATH": str(tree / "src")}
-    subprocess.run(
-        [sys.executable, "-m", "enead.train", *overrides],
-        check=True,
-        env=environment,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
+    train_in_tree(tree, overrides)
     metrics = json.loads((out / "metrics.json").read_text())
     policy = torch.load(out / "policy.pt", map_location="cpu", weights_only=False)
     return metrics["training"]["seconds"], policy["acting"]
@@ -64,18 +51,10 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=8000)
     parser.add_argument("--agent", default="enead")
     args = parser.parse_args()
-    seconds: dict[str, list[float]] = {"base": [], "this": []}
-    policies = {}
-    with tempfile.TemporaryDirectory() as scratch:
-        for round_ in range(args.rounds):
-            for name, tree in (("base", args.base.resolve()), ("this", HERE)):
-                out = Path(scratch) / f"{name}-{round_}"
-                took, acting = train(tree, args.run.resolve(), out, args.frames, args.agent)
-                seconds[name].append(took)
-                policies.setdefault(name, acting)
-                print(f"round {round_ + 1}: {name} {took:.1f} s of training", flush=True)
-    base, this = (statistics.median(seconds[k]) for k in ("base", "this"))
-    print(f"median: base {base:.1f} s, this {this:.1f} s, speed-up {base / this:.2f}x")
+    run = args.run.resolve()
+    policies = alternate(
+        args.base, args.rounds, lambda tree, out: train(tree, run, out, args.frames, args.agent)
+    )
     same = policies["base"].keys() == policies["this"].keys() and all(
         torch.equal(policies["base"][k], policies["this"][k]) for k in policies["base"]
     )
