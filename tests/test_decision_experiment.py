@@ -50,6 +50,9 @@ def test_metrics_are_documented_and_a_rerun_resumes(tmp_path):
     log = (tmp_path / "train.log").read_text()
     assert re.search(r"decision training: \d+ / 600 frames \(\d+ %\), .* elapsed, ETA ", log)
     assert "decision training: 600 / 600 frames (100 %)" in log
+    # and the evaluation's, counted by test episode (at scale it runs for half an hour)
+    episodes = metrics["test"]["overall"]["episodes"]
+    assert f"test episodes: {episodes} / {episodes} episodes (100 %)" in log
 
     # a finished run rerun: its final checkpoint, so no training again, the same network
     same = run(tmp_path)

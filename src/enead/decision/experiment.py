@@ -26,6 +26,7 @@ from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.metrics import aggregate, without_scored_boxes
 from enead.decision.route_plan import RoutePlan
+from enead.utils.progress import Progress
 from enead.utils.run import RunContext
 
 log = logging.getLogger(__name__)
@@ -322,25 +323,35 @@ def evaluate(
         routes = routes[:episodes]
     jobs = [(acting.eval(), r, r + k * REPEAT_SEED_STRIDE) for k in range(repeats) for r in routes]
     started = time.perf_counter()
-    if workers <= 1 or len(jobs) < 2:
-        _init_eval(arguments)
-        results = [_eval_route(job) for job in jobs]
-        _eval_env.close()
-    else:
-        from concurrent.futures import ProcessPoolExecutor
-        from multiprocessing import get_context
+    with Progress(len(jobs), "test episodes", "episodes", bar=False) as progress:
+        if workers <= 1 or len(jobs) < 2:
+            _init_eval(arguments)
+            results = _counted(map(_eval_route, jobs), progress)
+            _eval_env.close()
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+            from multiprocessing import get_context
 
-        with ProcessPoolExecutor(
-            min(workers, len(jobs)),
-            mp_context=get_context("spawn"),
-            initializer=_init_eval,
-            initargs=(arguments,),
-        ) as pool:
-            results = list(pool.map(_eval_route, jobs))
+            with ProcessPoolExecutor(
+                min(workers, len(jobs)),
+                mp_context=get_context("spawn"),
+                initializer=_init_eval,
+                initargs=(arguments,),
+            ) as pool:
+                results = _counted(pool.map(_eval_route, jobs), progress)
     for job, result in zip(jobs, results, strict=True):
         result["seed"] = job[2]
     log.info("drove %d test episodes in %.1f s", len(jobs), time.perf_counter() - started)
     return results
+
+
+def _counted(results, progress: Progress) -> list[dict[str, Any]]:
+    """The episodes in order, each counted on ``progress`` as it arrives."""
+    done = []
+    for result in results:
+        done.append(result)
+        progress.advance()
+    return done
 
 
 def _plot(output_dir: Path, result: dict[str, Any]) -> None:
