@@ -504,3 +504,59 @@ def test_a_framework_drives_under_the_shield_checks_it_names(compose_cfg):
     assert shielded.range_m == world.sensor.range_m
     with pytest.raises(ConfigError, match=r"framework.shield: \['brakes'\] not a check"):
         settings("end_to_end.framework.shield=[brakes]")
+
+
+def _scene(route) -> tuple:
+    """What makes a route's traffic and images: its SUMO seed, road, density and weather."""
+    return (
+        route.seed,
+        route.lanes,
+        route.speed_limit_mps,
+        route.density_veh_per_km_lane,
+        route.condition,
+        route.severity,
+    )
+
+
+def test_the_test_routes_at_scale_are_no_scene_of_any_training_set(compose_cfg):
+    """env=test_at_scale (reproduce --full's end_to_end_at_scale): 300 test routes of 2 min,
+    none of them a scene of the scenario dataset (the classifier's images, the tuner's
+    instances) or of the decision stage's training routes. The paper env's test routes are
+    dataset scenes (route_seed 0 draws the dataset's own scenes): that is what it avoids."""
+    from omegaconf import OmegaConf
+
+    from enead.config import validate_node
+    from enead.pipeline.experiment import Settings, framework_env
+    from enead.train import apply_ci_sizes
+    from enead.world.config import WorldConfig
+    from enead.world.scenario import draw_scenarios
+
+    def env_of(*overrides):
+        overrides = ("+experiment=end_to_end", "framework=enead", *overrides)
+        cfg = compose_cfg(*overrides)
+        apply_ci_sizes(cfg, "end_to_end", overrides)  # as enead.train does at start-up
+        OmegaConf.resolve(cfg)
+        settings = validate_node(cfg.end_to_end, Settings, "end_to_end")
+        return framework_env(settings), validate_node(cfg.world, WorldConfig, "world"), settings
+
+    paper, world, _ = env_of()
+    at_scale, _, settings = env_of("env@end_to_end.env=test_at_scale", "end_to_end.repeats=1")
+    dataset = {
+        _scene(s)
+        for s in draw_scenarios(world, paper.perception.dataset, paper.perception.dataset_seed)
+    }
+    paper_routes = draw_scenarios(world, paper.routes, paper.route_seed)
+    training = {_scene(r) for r in paper_routes if r.split == "train"}
+    test = [
+        r for r in draw_scenarios(world, at_scale.routes, at_scale.route_seed) if r.split == "test"
+    ]
+    assert len(test) == 300 and {r.duration_s for r in test} == {120.0}
+    assert settings.repeats == 1
+    assert not {_scene(r) for r in test} & (dataset | training)
+    assert {_scene(r) for r in paper_routes if r.split == "test"} <= dataset
+    # under +smoke=ci the stage drives the CI's routes (2 test routes of 8 s)
+    smoke, _, _ = env_of("env@end_to_end.env=test_at_scale", "+smoke=ci")
+    smoke_test = [
+        r for r in draw_scenarios(world, smoke.routes, smoke.route_seed) if r.split == "test"
+    ]
+    assert len(smoke_test) == 2 and {r.duration_s for r in smoke_test} == {8.0}

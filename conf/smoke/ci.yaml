@@ -61,7 +61,7 @@ ci_sizes:
     eval_episodes: 50
   end_to_end:           # the decision's CI routes, 2 test routes, one drive each
     env:
-      routes: {count: 10, duration_s: 8.0}
+      routes: {count: 10, duration_s: 8.0, test_duration_s: null}
       perception:
         dataset: {count: 8, duration_s: 4.0}   # the CI classifier's and tuner's dataset
     repeats: 1
