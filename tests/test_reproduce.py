@@ -137,14 +137,19 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     import enead.reproduce as reproduce
 
     stages = {s.name: s for s in reproduce.EXTENDED}
-    assert list(stages) == ["encoders", "tuning_study", "agents"]
+    assert list(stages) == ["encoders", "tuning_study", "agents", "end_to_end_at_scale"]
     commands = []
 
-    def fake_run(command, *args, **kwargs):  # the stage's job: it writes its table
+    def fake_run(command, *args, **kwargs):  # the stage's job: its table, or its jobs' metrics
         commands.append(command)
         out = [c.split("=", 1)[1] for c in command if c.startswith("hydra.sweep.dir=")]
         folder = Path(out[0] if out else command[command.index("--out") + 1])
-        (folder / stages[folder.name].marker).write_text("# a table\n")
+        stage = stages[folder.name]
+        if stage.marker:
+            (folder / stage.marker).write_text("# a table\n")
+        for job in stage.jobs:
+            (folder / job).mkdir()
+            (folder / job / "metrics.json").write_text("{}\n")
         return subprocess.CompletedProcess(command, 0)
 
     monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
@@ -152,10 +157,20 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     (tmp_path / "tuning" / "dictionary.yaml").write_text("instances: []\n")
     (tmp_path / "scenarios").mkdir()
     (tmp_path / "scenarios" / "levels.json").write_text("{}\n")
+    for relative in ("decision/enead/policy.pt", "decision/rpdqn/policy.pt"):
+        (tmp_path / relative).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / relative).write_bytes(b"policy")
+    (tmp_path / "classifier" / "checkpoints").mkdir(parents=True)
+    (tmp_path / "classifier" / "checkpoints" / "last.ckpt").write_bytes(b"weights")
     for name in stages:
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "done"
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "cached"
-    encoders, study, agents = commands
+    encoders, study, agents, at_scale = commands
+    # the end-to-end recipe on 300 test routes of 2 min, one drive each, the CI's under smoke
+    assert "+experiment=end_to_end" in at_scale and "+smoke=ci" in at_scale
+    assert "env@end_to_end.env=test_at_scale" in at_scale and "end_to_end.repeats=1" in at_scale
+    policy = f"end_to_end.policies.enead={tmp_path / 'decision' / 'enead' / 'policy.pt'}"
+    assert policy in at_scale
     study_folder = str(tmp_path / "tuning_study")
     assert study[1:] == [
         "-m",

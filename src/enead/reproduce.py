@@ -161,6 +161,16 @@ EXTENDED = (
         marker="decision_agents.md",
         inputs=(LEVELS, ("decision.env.perception.dictionary", DICTIONARY)),
     ),
+    Stage(
+        "end_to_end_at_scale",
+        "end_to_end",
+        "EneAD against the baselines on 300 test routes of 2 min, apart from every training set",
+        recipe="end_to_end",
+        jobs=FRAMEWORKS,
+        inputs=_END_TO_END_INPUTS,
+        # one drive per route: more routes, not more noise draws of the same ones
+        overrides=("env@end_to_end.env=test_at_scale", "end_to_end.repeats=1"),
+    ),
 )
 
 

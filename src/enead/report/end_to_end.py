@@ -26,7 +26,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from enead.report.end_to_end_section import end_to_end_section
+from enead.report.end_to_end_section import at_scale_section, end_to_end_section
 from enead.report.markdown import cell as _cell
 from enead.report.markdown import table as _table
 from enead.report.stage_sections import (
@@ -70,6 +70,7 @@ def write_report(root: Path, stages: dict[str, dict[str, Any]] | None = None) ->
             ],
         )
     end_to_end_section(lines, root, summary, figures, tables)
+    at_scale_section(lines, summary, figures, tables)
     requirements_section(lines, summary, figures, tables)
     classifier_section(lines, root, figures)
     tuning_section(lines, root, figures, tables)

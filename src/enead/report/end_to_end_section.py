@@ -51,7 +51,42 @@ def end_to_end_section(lines, root, summary, figures, tables) -> None:
         _in_loop_classifier(lines, jobs["enead"])
 
 
-def _bands_table(lines, frameworks, figures, tables) -> None:
+def at_scale_section(lines, summary, figures, tables) -> None:
+    """reproduce --full's end-to-end comparison on 300 test routes of 2 min: every
+    framework per band, the claims with their intervals, and whether the default run's
+    verdicts hold there (enead.report.stability)."""
+    from enead.report.stability import compare, markdown
+
+    at_scale = summary.get("at_scale")
+    if not at_scale or not at_scale["frameworks"]:
+        return
+    routes = at_scale["frameworks"].get("enead", {}).get("overall", {}).get("episodes")
+    lines += [
+        "## End to end at scale (reproduce --full)",
+        "",
+        f"The same frameworks and inputs on {routes} test routes of 2 minutes, one drive each, "
+        "drawn apart from every training set (conf/env/test_at_scale.yaml).",
+        "",
+    ]
+    _bands_table(lines, at_scale["frameworks"], figures, tables, "end_to_end_at_scale")
+    if not at_scale["targets"]:
+        return
+    lines += claims_table(at_scale["targets"])
+    if plot_intervals(figures / "claims_intervals_at_scale.png", at_scale["targets"]):
+        figure(lines, "claims_intervals_at_scale.png", "Each claim's paired 95 % interval at scale")
+    if summary["targets"]:
+        sizes = {
+            "this run's end_to_end": summary["frameworks"]["enead"]["overall"]["episodes"],
+            "at scale": routes,
+        }
+        lines += ["### Do the end_to_end stage's verdicts hold at scale?", ""]
+        lines += markdown(
+            compare({"this run's end_to_end": summary["targets"], "at scale": at_scale["targets"]}),
+            sizes,
+        )
+
+
+def _bands_table(lines, frameworks, figures, tables, stem: str = "end_to_end") -> None:
     """Every metric per framework and density band (markdown, CSV and the bar charts)."""
     header = ["framework", "band"] + [c[1] for c in COLUMNS]
     rows, csv_rows = [], []
@@ -63,9 +98,9 @@ def _bands_table(lines, frameworks, figures, tables) -> None:
             rows.append([name, band] + [_cell(values[k], f) for k, _, f in COLUMNS])
             csv_rows.append([name, band] + [values[k] for k, _, _ in COLUMNS])
     lines += _table(header, rows)
-    _csv(tables / "end_to_end.csv", header, csv_rows)
-    bar_charts(figures / "end_to_end_bands.png", frameworks)
-    figure(lines, "end_to_end_bands.png", "Each metric per density band and framework")
+    _csv(tables / f"{stem}.csv", header, csv_rows)
+    bar_charts(figures / f"{stem}_bands.png", frameworks)
+    figure(lines, f"{stem}_bands.png", "Each metric per density band and framework")
 
 
 def _against_the_paper(lines, summary, figures) -> None:

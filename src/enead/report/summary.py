@@ -21,6 +21,8 @@ from enead.report.claims import (
 )
 
 BANDS = ("low", "medium", "high", "overall")
+# reproduce --full's end-to-end stage at scale (its own section and summary.json key)
+AT_SCALE = "end_to_end_at_scale"
 # An episode record carries its env's decision period and frames per step; records written
 # before 2026-12-18 do not, and their runs used the env's default (0.1 s, two 20 Hz frames).
 LEGACY_STEP_S, LEGACY_FRAMES_PER_STEP = 0.1, 2
@@ -112,9 +114,12 @@ def _ratio(numerator, denominator) -> float | None:
     return numerator / denominator
 
 
-def summarise(root: Path) -> dict[str, Any]:
-    """The summary.json content of the run folder ``root``."""
-    end_to_end = load_jobs(root / "end_to_end")
+def compare_frameworks(folder: Path) -> dict[str, Any]:
+    """The end-to-end comparison of one stage folder of framework jobs (the run's
+    ``end_to_end``, or ``end_to_end_at_scale``): the frameworks' figures per band, EneAD's
+    ratios to Auto and the Oracle, and the paper's claims judged by their paired intervals,
+    with what each rests on."""
+    end_to_end = load_jobs(folder)
     frameworks = {name: _band_metrics(metrics["test"]) for name, metrics in end_to_end.items()}
     frameworks = {k: frameworks[k] for k in sorted(frameworks, key=framework_rank)}
     auto, enead, oracle = (frameworks.get(k, {}) for k in ("auto", "enead", "oracle"))
@@ -134,23 +139,7 @@ def summarise(root: Path) -> dict[str, Any]:
         for b in BANDS
         if b in enead and b in oracle
     }
-    requirements = {}
-    for name, metrics in load_jobs(root / "requirements").items():
-        overall = metrics["test"]["overall"]
-        requirements[name] = {
-            "threshold": metrics["perception"]["requirement"],
-            # the requirement whose drives these are (the same configuration at every
-            # level, enead.pipeline.requirement_drives); null: driven on its own
-            "drives_of": metrics.get("drives_of"),
-            **_pick(overall),
-        }
-    requirements = dict(sorted(requirements.items()))
     loop = (end_to_end.get("enead") or {}).get("in_loop_classifier")
-    per_level = {
-        name: end_to_end[name]["perception_nds_per_true_level"]
-        for name in frameworks
-        if end_to_end[name].get("perception_nds_per_true_level")
-    }
     targets = judged(
         _targets(frameworks, reduction, dr_increase, gap),
         interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER),
@@ -165,26 +154,65 @@ def summarise(root: Path) -> dict[str, Any]:
         ),
     )
     return {
-        "emulated": True,
-        "run": root.name,
         "frameworks": frameworks,
         "ene_p_reduction_vs_auto": reduction,
         "dr_increase_vs_auto_pct": dr_increase,
         "dr_increase_raw_vs_auto_pct": dr_increase_raw,
         "dr_increase_perception_only_pct": dr_perception,
         "oracle_gap": gap,
-        "requirements": requirements,
         "in_loop_classifier": loop,
+        "perception_nds_per_true_level": {
+            name: end_to_end[name]["perception_nds_per_true_level"]
+            for name in frameworks
+            if end_to_end[name].get("perception_nds_per_true_level")
+        },
+        # the paper's claims, judged by their paired intervals, with what each rests on
+        "targets": targets,
+    }
+
+
+FRAMEWORK_KEYS = (  # compare_frameworks' figures, summary.json's top level
+    "frameworks",
+    "ene_p_reduction_vs_auto",
+    "dr_increase_vs_auto_pct",
+    "dr_increase_raw_vs_auto_pct",
+    "dr_increase_perception_only_pct",
+    "oracle_gap",
+)
+
+
+def summarise(root: Path) -> dict[str, Any]:
+    """The summary.json content of the run folder ``root``."""
+    comparison = compare_frameworks(root / "end_to_end")
+    requirements = {}
+    for name, metrics in load_jobs(root / "requirements").items():
+        overall = metrics["test"]["overall"]
+        requirements[name] = {
+            "threshold": metrics["perception"]["requirement"],
+            # the requirement whose drives these are (the same configuration at every
+            # level, enead.pipeline.requirement_drives); null: driven on its own
+            "drives_of": metrics.get("drives_of"),
+            **_pick(overall),
+        }
+    requirements = dict(sorted(requirements.items()))
+    enead_job = load_json(root / "end_to_end" / "enead" / "metrics.json")
+    return {
+        "emulated": True,
+        "run": root.name,
+        **{k: comparison[k] for k in FRAMEWORK_KEYS},
+        "requirements": requirements,
+        "in_loop_classifier": comparison["in_loop_classifier"],
         # the one levels artefact every stage read (scenarios stage): definition, retest
         "levels": (load_json(root / "scenarios" / "metrics.json") or {}).get("levels"),
-        "perception_nds_per_true_level": per_level,
-        "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
+        "perception_nds_per_true_level": comparison["perception_nds_per_true_level"],
+        "dictionary_at_requirement": _dictionary_at_requirement(root, enead_job),
         "decision_claims": agent_claims(load_jobs(root / "decision")),
         "shield_claims": shield_claims(load_jobs(root / "decision")),
         "requirements_met_per_level": tuned_requirements_met(root),
-        # the paper's claims, judged by their paired intervals, with what each rests on
-        "targets": targets,
+        "targets": comparison["targets"],
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
+        # reproduce --full: the same comparison on 300 test routes of 2 min (else null)
+        "at_scale": compare_frameworks(root / AT_SCALE) if (root / AT_SCALE).is_dir() else None,
     }
 
 

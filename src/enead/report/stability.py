@@ -1,0 +1,179 @@
+"""Do the end-to-end verdicts hold on another sample? The claims of several end-to-end
+stage folders side by side (issue #20's stable-verdicts check).
+
+    python -m enead.report.stability NAME=FOLDER NAME=FOLDER [...] [--out FILE.md]
+
+FOLDER is an end-to-end stage folder, one job folder per framework (``make reproduce``'s
+``end_to_end``, ``reproduce --full``'s ``end_to_end_at_scale``, or a sweep of the
+``end_to_end`` recipe on other routes). Each claim is judged in each sample as the report
+judges it (enead.report.summary.compare_frameworks: paired 95 % intervals), and across
+the samples it is
+
+- **stable**: the same verdict in every sample;
+- **weakened**: a verdict in some samples, *not distinguishable* in others (no contradiction:
+  a sample too small or an effect near the bound);
+- **flipped**: *met* in one sample and *not met* in another (the verdict depends on the
+  sample: the claim cannot be made at these sizes).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from enead.report.claims import LABELS, interval_text
+from enead.report.markdown import table
+
+BANDED = ("ene_p_reduction_vs_auto", "dr_increase_vs_auto_pct")
+
+
+def claim_intervals(targets: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """{claim label: its interval record (verdict, estimate, ci95, pairs)}: the banded
+    claims one row per band, the others one row."""
+    rows = {}
+    for key, label in LABELS.items():
+        interval = (targets.get(key) or {}).get("interval")
+        if not interval:
+            continue
+        if key in BANDED:
+            for band, claim in interval.get("bands", {}).items():
+                rows[f"{label}, {band}"] = claim
+        else:
+            rows[label] = interval
+    collisions = (targets.get("no_collisions") or {}).get("interval")
+    if collisions:
+        # a share whose claim is none: its bound is 0
+        rows["EneAD's collided share (claim: none)"] = {
+            **collisions,
+            "estimate": collisions["share"],
+            "bound": 0.0,
+        }
+    return rows
+
+
+def agreement(verdicts: list[str | None]) -> str:
+    """stable, weakened or flipped (module docstring); ``-`` when a sample lacks it."""
+    if None in verdicts:
+        return "-"
+    if len(set(verdicts)) == 1:
+        return "stable"
+    if {"met", "not met"} <= set(verdicts):
+        return "flipped"
+    return "weakened"
+
+
+def compare(samples: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per claim: each sample's interval record and the samples' agreement.
+    ``samples``: {name: the targets of compare_frameworks}."""
+    by_sample = {name: claim_intervals(targets) for name, targets in samples.items()}
+    labels = list(dict.fromkeys(label for rows in by_sample.values() for label in rows))
+    rows = []
+    for label in labels:
+        records = {name: rows.get(label) for name, rows in by_sample.items()}
+        verdicts = [None if r is None else r.get("verdict") for r in records.values()]
+        rows.append({"claim": label, "samples": records, "agreement": agreement(verdicts)})
+    return rows
+
+
+def markdown(rows: list[dict[str, Any]], sizes: dict[str, int]) -> list[str]:
+    names = list(sizes)
+    header = ["claim"] + [f"{n} ({sizes[n]} routes)" for n in names] + ["across the samples"]
+    cells = []
+    for row in rows:
+        cell_texts = []
+        for name in names:
+            record = row["samples"].get(name)
+            cell_texts.append(
+                "-" if record is None else f"{record.get('verdict')}: {interval_text(record)}"
+            )
+        cells.append([row["claim"], *cell_texts, f"**{row['agreement']}**"])
+    counts = {a: sum(r["agreement"] == a for r in rows) for a in ("stable", "weakened", "flipped")}
+    return table(header, cells) + [
+        f"{counts['stable']} stable, {counts['weakened']} weakened, {counts['flipped']} "
+        "flipped. Each cell: the sample's verdict and its paired 95 % interval (BCa bootstrap "
+        "over the routes both frameworks drove; Clopper-Pearson for the collided share). "
+        "*stable*: the same verdict in every sample; *weakened*: a verdict in some, *not "
+        "distinguishable* in others; *flipped*: met in one, not met in another.",
+        "",
+    ]
+
+
+def plot(path: Path, rows: list[dict[str, Any]]) -> None:
+    """One panel per claim: each sample's estimate and 95 % interval (green met, red not
+    met, grey not distinguishable) against the claim's bound (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    columns = min(3, len(rows))
+    lines = -(-len(rows) // columns)
+    figure, axes = plt.subplots(lines, columns, figsize=(3.8 * columns, 2.2 * lines), squeeze=False)
+    for axis in axes.flat[len(rows) :]:
+        axis.set_visible(False)
+    for axis, row in zip(axes.flat, rows, strict=False):
+        names = [n for n, r in row["samples"].items() if r and r["ci95"][0] is not None]
+        for y, name in enumerate(names):
+            record = row["samples"][name]
+            colour = {"met": "tab:green", "not met": "tab:red"}.get(record["verdict"], "tab:gray")
+            axis.plot(record["ci95"], [y, y], color=colour, linewidth=3)
+            axis.plot(record["estimate"], y, "o", color="black", markersize=4)
+        bound = next((row["samples"][n].get("bound") for n in names), None)
+        if bound is not None:
+            axis.axvline(bound, color="black", linestyle="--", linewidth=1)
+        axis.set_yticks(range(len(names)), names)
+        axis.set_ylim(-0.7, len(names) - 0.3)
+        axis.set_title(f"{row['claim']}\n{row['agreement']}", fontsize=8)
+        axis.tick_params(labelsize=7)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from enead.report.summary import compare_frameworks
+    from enead.utils.run import write_json_atomic
+
+    parser = argparse.ArgumentParser(
+        prog="python -m enead.report.stability", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument("samples", nargs="+", help="NAME=FOLDER, two or more")
+    parser.add_argument("--out", type=Path, default=None, help="write the table here (.md)")
+    parser.add_argument("--figure", type=Path, default=None, help="draw the intervals (.png)")
+    parser.add_argument(
+        "--json", type=Path, default=None, help="each sample's comparison, as summary.json has it"
+    )
+    args = parser.parse_args(argv)
+    folders = {}
+    for text in args.samples:
+        name, sep, folder = text.partition("=")
+        if not sep or not name or not Path(folder).is_dir():
+            parser.error(f"{text!r}: expected NAME=FOLDER with FOLDER an end-to-end stage folder")
+        folders[name] = Path(folder)
+    if len(folders) < 2:
+        parser.error("give two or more samples")
+    comparisons = {name: compare_frameworks(folder) for name, folder in folders.items()}
+    for name, comparison in comparisons.items():
+        if not comparison["targets"]:
+            parser.error(f"{folders[name]}: no EneAD and Auto jobs with episodes to compare")
+    sizes = {
+        name: c["frameworks"]["enead"]["overall"]["episodes"] for name, c in comparisons.items()
+    }
+    rows = compare({n: c["targets"] for n, c in comparisons.items()})
+    text = "\n".join(markdown(rows, sizes)) + "\n"
+    for path in (args.out, args.figure, args.json):
+        if path:
+            path.parent.mkdir(parents=True, exist_ok=True)
+    if args.out:
+        args.out.write_text(text)
+    if args.figure:
+        plot(args.figure, rows)
+    if args.json:
+        write_json_atomic(args.json, comparisons)
+    print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
