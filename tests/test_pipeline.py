@@ -521,8 +521,9 @@ def _scene(route) -> tuple:
 def test_the_test_routes_at_scale_are_no_scene_of_any_training_set(compose_cfg):
     """env=test_at_scale (reproduce --full's end_to_end_at_scale): 300 test routes of 2 min,
     none of them a scene of the scenario dataset (the classifier's images, the tuner's
-    instances) or of the decision stage's training routes. The paper env's test routes are
-    dataset scenes (route_seed 0 draws the dataset's own scenes): that is what it avoids."""
+    instances) of a run at seed 0, 1 or 2, or of the decision stage's training routes. The
+    paper env's test routes are dataset scenes of a seed-0 run (route_seed 0 draws the
+    dataset's own scenes): that is what it avoids."""
     from omegaconf import OmegaConf
 
     from enead.config import validate_node
@@ -541,9 +542,10 @@ def test_the_test_routes_at_scale_are_no_scene_of_any_training_set(compose_cfg):
 
     paper, world, _ = env_of()
     at_scale, _, settings = env_of("env@end_to_end.env=test_at_scale", "end_to_end.repeats=1")
-    dataset = {
+    dataset = {  # the dataset of a run at seed 0, 1 or 2 (the run's seed draws it)
         _scene(s)
-        for s in draw_scenarios(world, paper.perception.dataset, paper.perception.dataset_seed)
+        for seed in (0, 1, 2)
+        for s in draw_scenarios(world, paper.perception.dataset, seed)
     }
     paper_routes = draw_scenarios(world, paper.routes, paper.route_seed)
     training = {_scene(r) for r in paper_routes if r.split == "train"}
@@ -553,7 +555,8 @@ def test_the_test_routes_at_scale_are_no_scene_of_any_training_set(compose_cfg):
     assert len(test) == 300 and {r.duration_s for r in test} == {120.0}
     assert settings.repeats == 1
     assert not {_scene(r) for r in test} & (dataset | training)
-    assert {_scene(r) for r in paper_routes if r.split == "test"} <= dataset
+    seed_0 = {_scene(s) for s in draw_scenarios(world, paper.perception.dataset, 0)}
+    assert {_scene(r) for r in paper_routes if r.split == "test"} <= seed_0
     # under +smoke=ci the stage drives the CI's routes (2 test routes of 8 s)
     smoke, _, _ = env_of("env@end_to_end.env=test_at_scale", "+smoke=ci")
     smoke_test = [

@@ -127,6 +127,26 @@ def test_a_change_of_enead_code_reruns_a_cached_stage(tmp_path, monkeypatch):
     assert reproduce.run_stage(energy, folder, smoke=True)[0] == "done"
 
 
+def test_a_run_at_another_seed_passes_it_to_every_experiment_and_caches_apart(tmp_path, capsys):
+    """--seed N: every experiment stage runs at seed N (its own cache key); seed 0 adds no
+    override, so the default run's keys, and its cached stages, are unchanged."""
+    import enead.reproduce as reproduce
+
+    (energy,) = [s for s in STAGES if s.name == "energy"]
+    folder = tmp_path / "energy"
+    assert reproduce.run_stage(energy, folder, smoke=True)[0] == "done"
+    key = json.loads((folder / "stage.json").read_text())
+    assert not any(o.startswith("seed=") for o in key["overrides"])
+    assert json.loads((folder / "metrics.json").read_text())["seed"] == 0
+    assert reproduce.run_stage(energy, folder, smoke=True, seed=3)[0] == "done"
+    assert json.loads((folder / "metrics.json").read_text())["seed"] == 3
+    assert "seed=3" in json.loads((folder / "stage.json").read_text())["overrides"]
+    assert reproduce.run_stage(energy, folder, smoke=True, seed=3)[0] == "cached"
+    with pytest.raises(SystemExit):
+        reproduce.main(["--seed", "-1", "--reports", str(tmp_path)])
+    assert "--seed -1: expected a seed >= 0" in capsys.readouterr().err
+
+
 def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists(
     tmp_path, monkeypatch
 ):

@@ -1,8 +1,9 @@
-"""``python -m enead.reproduce [--smoke] [--full] [--run NAME]``: EneAD's pipeline by stage.
+"""``python -m enead.reproduce [--smoke] [--full] [--run NAME] [--seed N]``: EneAD's pipeline.
 
 ``--full`` adds the paper's tables that do not fit the default run's hour: the four encoders'
-classifier table, the tuning methods' curves with the meta transfer (10 seeds), and the RL
-table of five agents over three seeds (about 3.5 more hours on 2 cores).
+classifier table, the tuning methods' curves with the meta transfer (10 seeds), the RL
+table of five agents over three seeds, and the end-to-end comparison on 300 test routes of
+2 minutes, none of them a training scene (about 5 more hours on 2 cores).
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
@@ -206,13 +207,16 @@ def code_fingerprint() -> str:
 STAGE_SECONDS = "stage_seconds.json"
 
 
-def run_stage(stage: Stage, folder: Path, smoke: bool) -> tuple[str, float]:
+def run_stage(stage: Stage, folder: Path, smoke: bool, seed: int = 0) -> tuple[str, float]:
     """("done", seconds) after running the stage, or ("cached", the seconds it took when it
-    ran) when its outputs are those of the same key."""
+    ran) when its outputs are those of the same key. ``seed``: the run's ``seed`` (every
+    experiment's generators: its dataset, initialisations, draws; the test routes stay
+    ``route_seed``'s), passed to every experiment stage when it is not the default 0."""
     from enead import sweep
 
     overrides = [f"+experiment={stage.experiment}", *stage.overrides]
     overrides += ["+smoke=ci"] if smoke else []
+    overrides += [f"seed={seed}"] if seed and not stage.module else []
     inputs = {}
     for config_key, relative in stage.inputs:
         path = folder.parent / relative
@@ -314,8 +318,17 @@ def main(argv: list[str] | None = None) -> int:
         help="also the tables beyond the default hour: encoders, tuning study, RL agents",
     )
     parser.add_argument("--run", default=None, help="report name (default: default or smoke)")
+    parser.add_argument(
+        "--seed",
+        type=int,
+        default=0,
+        help="the run's seed (every stage's dataset, training and draws; the test routes stay "
+        "the same): two seeds' reports compare with python -m enead.report.stability",
+    )
     parser.add_argument("--reports", default="reports", help="where reports/<run>/ goes")
     args = parser.parse_args(argv)
+    if args.seed < 0:
+        parser.error(f"--seed {args.seed}: expected a seed >= 0")
     run_name = args.run or ("smoke" if args.smoke else "default")
     root = Path(args.reports).resolve() / run_name
     stages_to_run = STAGES + (EXTENDED if args.full else ())
@@ -327,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     for index, stage in enumerate(stages_to_run, start=1):
         print(f"[{index}/{len(stages_to_run)}] {stage.name}: {stage.what} ...", flush=True)
-        status, seconds = run_stage(stage, root / stage.name, args.smoke)
+        status, seconds = run_stage(stage, root / stage.name, args.smoke, args.seed)
         print(
             f"[{index}/{len(stages_to_run)}] {stage.name}: {status}"
             + (f" in {seconds:.0f} s" if status == "done" else f" (it ran in {seconds:.0f} s)"),
