@@ -261,9 +261,10 @@ def plot_intervals(path, targets: dict[str, Any]) -> bool:
     return True
 
 
-def claims_table(t: dict[str, Any]) -> list[str]:
+def claims_table(t: dict[str, Any], why_below: bool = True) -> list[str]:
     """The paper's claims, measured, as a table: the point estimate, its paired 95 %
-    interval and the interval's verdict (met / not met / not distinguishable)."""
+    interval and the interval's verdict (met / not met / not distinguishable);
+    ``why_below``: the report's "why" bullets follow (its note says so)."""
 
     def pair(key: str, unit: str = "") -> str:
         return f"{t[key]['enead']:.2f} vs {t[key]['auto']:.2f}{unit}"
@@ -314,9 +315,13 @@ def claims_table(t: dict[str, Any]) -> list[str]:
             "drove (paired by band, route and seed); *not distinguishable* where the interval "
             "straddles the claim's bound. DR is compared on the steady Ene-D (the kinetic-energy "
             "change over each route out); the collision row gives the exact (Clopper-Pearson) "
-            "interval of EneAD's collision share. Nothing was tuned to match the paper. Below, "
-            "this run's own measurements behind the claims; docs/end_to_end.md has the longer "
-            "analysis.",
+            "interval of EneAD's collision share. Nothing was tuned to match the paper."
+            + (
+                " Below, this run's own measurements behind the claims; docs/end_to_end.md "
+                "has the longer analysis."
+                if why_below
+                else ""
+            ),
             "",
         ]
     )

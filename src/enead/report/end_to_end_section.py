@@ -71,7 +71,7 @@ def at_scale_section(lines, summary, figures, tables) -> None:
     _bands_table(lines, at_scale["frameworks"], figures, tables, "end_to_end_at_scale")
     if not at_scale["targets"]:
         return
-    lines += claims_table(at_scale["targets"])
+    lines += claims_table(at_scale["targets"], why_below=False)
     if plot_intervals(figures / "claims_intervals_at_scale.png", at_scale["targets"]):
         figure(lines, "claims_intervals_at_scale.png", "Each claim's paired 95 % interval at scale")
     if summary["targets"]:
