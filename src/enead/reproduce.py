@@ -315,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--full",
         action="store_true",
-        help="also the tables beyond the default hour: encoders, tuning study, RL agents",
+        help="also what exceeds the default hour: encoders, tuning study, RL agents, 300 routes",
     )
     parser.add_argument("--run", default=None, help="report name (default: default or smoke)")
     parser.add_argument(
