@@ -220,11 +220,6 @@ LABELS = {
 def plot_intervals(path, targets: dict[str, Any]) -> bool:
     """One panel per claim: each band's (or the overall) estimate with its 95 % interval
     and the claim's bound; False (nothing drawn) without intervals."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     panels = []
     for key, label in LABELS.items():
         interval = (targets.get(key) or {}).get("interval")
@@ -233,32 +228,47 @@ def plot_intervals(path, targets: dict[str, Any]) -> bool:
         rows = interval["bands"] if "bands" in interval else {"overall": interval}
         rows = {k: v for k, v in rows.items() if v["ci95"][0] is not None}
         if rows:
-            panels.append((label, rows, targets[key]))
+            title = f"{label}\n{targets[key].get('verdict') or '-'}"
+            panels.append((title, rows, next(iter(rows.values()))["bound"]))
     if not panels:
         return False
+    interval_panels(path, panels, (3.6, 2.4))
+    return True
+
+
+def interval_panels(path, panels: list[tuple], panel_size_in: tuple[float, float]) -> None:
+    """A grid of panels, three a row, each ``(title, {row name: interval record}, bound)``:
+    per row the estimate (dot) and its 95 % interval (green met, red not met, grey not
+    distinguishable), the bound dashed (none when it is None)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
     columns = min(3, len(panels))
     lines = -(-len(panels) // columns)
-    figure, axes = plt.subplots(lines, columns, figsize=(3.6 * columns, 2.4 * lines), squeeze=False)
+    width, height = panel_size_in
+    figure, axes = plt.subplots(
+        lines, columns, figsize=(width * columns, height * lines), squeeze=False
+    )
     for axis in axes.flat[len(panels) :]:
         axis.set_visible(False)
-    for axis, (label, rows, target) in zip(axes.flat, panels, strict=False):
+    for axis, (title, rows, bound) in zip(axes.flat, panels, strict=False):
         names = list(rows)
         for y, name in enumerate(names):
             claim = rows[name]
-            low, high = claim["ci95"]
             colour = {"met": "tab:green", "not met": "tab:red"}.get(claim["verdict"], "tab:gray")
-            axis.plot([low, high], [y, y], color=colour, linewidth=3)
+            axis.plot(claim["ci95"], [y, y], color=colour, linewidth=3)
             axis.plot(claim["estimate"], y, "o", color="black", markersize=4)
-        bound = next(iter(rows.values()))["bound"]
-        axis.axvline(bound, color="black", linestyle="--", linewidth=1)
+        if bound is not None:
+            axis.axvline(bound, color="black", linestyle="--", linewidth=1)
         axis.set_yticks(range(len(names)), names)
         axis.set_ylim(-0.7, len(names) - 0.3)
-        axis.set_title(f"{label}\n{target.get('verdict') or '-'}", fontsize=8)
+        axis.set_title(title, fontsize=8)
         axis.tick_params(labelsize=7)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
     plt.close(figure)
-    return True
 
 
 def claims_table(t: dict[str, Any], why_below: bool = True) -> list[str]:

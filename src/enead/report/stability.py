@@ -22,7 +22,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from enead.report.claims import LABELS, interval_text
+from enead.report.claims import LABELS, interval_panels, interval_text
 from enead.report.markdown import table
 
 BANDED = ("ene_p_reduction_vs_auto", "dr_increase_vs_auto_pct")
@@ -100,35 +100,14 @@ def markdown(rows: list[dict[str, Any]], sizes: dict[str, int]) -> list[str]:
 
 
 def plot(path: Path, rows: list[dict[str, Any]]) -> None:
-    """One panel per claim: each sample's estimate and 95 % interval (green met, red not
-    met, grey not distinguishable) against the claim's bound (dashed)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    columns = min(3, len(rows))
-    lines = -(-len(rows) // columns)
-    figure, axes = plt.subplots(lines, columns, figsize=(3.8 * columns, 2.2 * lines), squeeze=False)
-    for axis in axes.flat[len(rows) :]:
-        axis.set_visible(False)
-    for axis, row in zip(axes.flat, rows, strict=False):
-        names = [n for n, r in row["samples"].items() if r and r["ci95"][0] is not None]
-        for y, name in enumerate(names):
-            record = row["samples"][name]
-            colour = {"met": "tab:green", "not met": "tab:red"}.get(record["verdict"], "tab:gray")
-            axis.plot(record["ci95"], [y, y], color=colour, linewidth=3)
-            axis.plot(record["estimate"], y, "o", color="black", markersize=4)
-        bound = next((row["samples"][n].get("bound") for n in names), None)
-        if bound is not None:
-            axis.axvline(bound, color="black", linestyle="--", linewidth=1)
-        axis.set_yticks(range(len(names)), names)
-        axis.set_ylim(-0.7, len(names) - 0.3)
-        axis.set_title(f"{row['claim']}\n{row['agreement']}", fontsize=8)
-        axis.tick_params(labelsize=7)
-    figure.tight_layout()
-    figure.savefig(path, dpi=120)
-    plt.close(figure)
+    """One panel per claim: each sample's estimate and 95 % interval against the claim's
+    bound (enead.report.claims.interval_panels)."""
+    panels = []
+    for row in rows:
+        samples = {n: r for n, r in row["samples"].items() if r and r["ci95"][0] is not None}
+        bound = next((r.get("bound") for r in samples.values()), None)
+        panels.append((f"{row['claim']}\n{row['agreement']}", samples, bound))
+    interval_panels(path, panels, (3.8, 2.2))
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -116,10 +116,14 @@ def _ratio(numerator, denominator) -> float | None:
 
 def compare_frameworks(folder: Path) -> dict[str, Any]:
     """The end-to-end comparison of one stage folder of framework jobs (the run's
-    ``end_to_end``, or ``end_to_end_at_scale``): the frameworks' figures per band, EneAD's
-    ratios to Auto and the Oracle, and the paper's claims judged by their paired intervals,
-    with what each rests on."""
-    end_to_end = load_jobs(folder)
+    ``end_to_end``, or ``end_to_end_at_scale``): :func:`compare_jobs` of its jobs."""
+    return compare_jobs(load_jobs(folder))
+
+
+def compare_jobs(end_to_end: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The frameworks' figures per band, EneAD's ratios to Auto and the Oracle, and the
+    paper's claims judged by their paired intervals, with what each rests on; ``end_to_end``:
+    each framework job's metrics.json (load_jobs)."""
     frameworks = {name: _band_metrics(metrics["test"]) for name, metrics in end_to_end.items()}
     frameworks = {k: frameworks[k] for k in sorted(frameworks, key=framework_rank)}
     auto, enead, oracle = (frameworks.get(k, {}) for k in ("auto", "enead", "oracle"))
@@ -183,7 +187,8 @@ FRAMEWORK_KEYS = (  # compare_frameworks' figures, summary.json's top level
 
 def summarise(root: Path) -> dict[str, Any]:
     """The summary.json content of the run folder ``root``."""
-    comparison = compare_frameworks(root / "end_to_end")
+    end_to_end = load_jobs(root / "end_to_end")
+    comparison = compare_jobs(end_to_end)
     requirements = {}
     for name, metrics in load_jobs(root / "requirements").items():
         overall = metrics["test"]["overall"]
@@ -195,7 +200,6 @@ def summarise(root: Path) -> dict[str, Any]:
             **_pick(overall),
         }
     requirements = dict(sorted(requirements.items()))
-    enead_job = load_json(root / "end_to_end" / "enead" / "metrics.json")
     return {
         "emulated": True,
         "run": root.name,
@@ -205,7 +209,7 @@ def summarise(root: Path) -> dict[str, Any]:
         # the one levels artefact every stage read (scenarios stage): definition, retest
         "levels": (load_json(root / "scenarios" / "metrics.json") or {}).get("levels"),
         "perception_nds_per_true_level": comparison["perception_nds_per_true_level"],
-        "dictionary_at_requirement": _dictionary_at_requirement(root, enead_job),
+        "dictionary_at_requirement": _dictionary_at_requirement(root, end_to_end.get("enead")),
         "decision_claims": agent_claims(load_jobs(root / "decision")),
         "shield_claims": shield_claims(load_jobs(root / "decision")),
         "requirements_met_per_level": tuned_requirements_met(root),
