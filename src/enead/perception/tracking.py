@@ -92,88 +92,92 @@ def _mutual_nearest(distance):
 
 
 class ObjectTracker:
-    """Tracks with coasting over per-frame detections; see the module docstring."""
+    """Tracks with coasting over per-frame detections; see the module docstring.
+
+    The tracks are kept as arrays in global axes (one row each: centre, velocity, yaw, the
+    detection's size, class, attribute and score, and when it was last detected), and one
+    compiled call per frame links, coasts and returns them in the ego frame.
+    """
 
     def __init__(self, settings: TrackingSettings) -> None:
         self.settings = settings
-        self._tracks: Boxes | None = None  # global xy / velocity / yaw; ``frame`` unused
-        self._seen_s = np.zeros(0)  # time each track was last detected
+        self._tracks: tuple[NDArray, ...] | None = None  # _TRACK_FIELDS, then seen_s
         self._time_s: float | None = None
 
     def __len__(self) -> int:
-        return 0 if self._tracks is None else len(self._tracks)
+        return 0 if self._tracks is None else len(self._tracks[-1])
 
     def update(
         self, detections: Boxes, time_s: float, ego_xy: NDArray, ego_heading_rad: float
     ) -> Boxes:
         """The live tracks (frame index 0, ego frame) after this frame's detections."""
         fresh = self._tracks is None or self.settings.coast_s <= 0.0
-        previous = self._tracks if not fresh else _EMPTY
-        tracks_xy, tracks_velocity, tracks_yaw, coasted, out_xy, out_velocity, out_yaw = (
-            _update_tracks(
-                np.ascontiguousarray(detections.translation[:, :2], dtype=np.float64),
-                np.ascontiguousarray(detections.velocity, dtype=np.float64),
-                np.ascontiguousarray(detections.yaw, dtype=np.float64),
-                np.ascontiguousarray(detections.class_id, dtype=np.int64),
-                np.ascontiguousarray(previous.translation[:, :2], dtype=np.float64),
-                np.ascontiguousarray(previous.velocity, dtype=np.float64),
-                np.ascontiguousarray(previous.yaw, dtype=np.float64),
-                np.ascontiguousarray(previous.class_id, dtype=np.int64),
-                self._seen_s if not fresh else np.zeros(0),
-                time_s - (self._time_s if not fresh else time_s),
-                time_s,
-                np.asarray(ego_xy, dtype=np.float64),
-                float(ego_heading_rad),
-                self.settings.gate_m,
-                self.settings.coast_s,
-            )
+        previous = _NO_TRACKS if fresh else self._tracks
+        tracks, out_translation, out_velocity, out_yaw = _update_tracks(
+            *(
+                np.ascontiguousarray(getattr(detections, name), dtype=dtype)
+                for name, dtype in _TRACK_FIELDS
+            ),
+            *previous,
+            time_s - (time_s if fresh else self._time_s),
+            time_s,
+            np.asarray(ego_xy, dtype=np.float64),
+            float(ego_heading_rad),
+            self.settings.gate_m,
+            self.settings.coast_s,
         )
-        fields = {
-            name: np.concatenate([getattr(detections, name), getattr(previous, name)[coasted]])
-            for name in ("size_wlh", "class_id", "attribute", "score")
-        }
-        z = np.concatenate([detections.translation[:, 2], previous.translation[coasted, 2]])
-        frame = np.zeros(len(z), dtype=int)
-        self._tracks = Boxes.trusted(
-            frame=frame,
-            translation=np.column_stack([tracks_xy, z]),
-            velocity=tracks_velocity,
-            yaw=tracks_yaw,
-            **fields,
-        )
-        self._seen_s = np.concatenate([np.full(len(detections), time_s), self._seen_s[coasted]])
-        self._time_s = time_s
+        self._tracks, self._time_s = tracks, time_s
+        _, _, _, size_wlh, class_id, attribute, score, _ = tracks
         return Boxes.trusted(
-            frame=frame,
-            translation=np.column_stack([out_xy, z]),
+            frame=np.zeros(len(out_yaw), dtype=int),
+            translation=out_translation,
             velocity=out_velocity,
             yaw=out_yaw,
-            **fields,
+            size_wlh=size_wlh,
+            class_id=class_id,
+            attribute=attribute,
+            score=score,
         )
 
 
-_EMPTY = Boxes.trusted(
-    frame=np.zeros(0, dtype=int),
-    translation=np.zeros((0, 3)),
-    size_wlh=np.zeros((0, 3)),
-    yaw=np.zeros(0),
-    velocity=np.zeros((0, 2)),
-    class_id=np.zeros(0, dtype=int),
-    attribute=np.zeros(0, dtype=int),
-    score=np.zeros(0),
+# a track's fields as the tracker keeps them (global axes), then when it was last detected
+_TRACK_FIELDS = (
+    ("translation", np.float64),
+    ("velocity", np.float64),
+    ("yaw", np.float64),
+    ("size_wlh", np.float64),
+    ("class_id", np.int64),
+    ("attribute", np.int64),
+    ("score", np.float64),
+)
+_NO_TRACKS = (
+    np.zeros((0, 3)),
+    np.zeros((0, 2)),
+    np.zeros(0),
+    np.zeros((0, 3)),
+    np.zeros(0, dtype=np.int64),
+    np.zeros(0, dtype=np.int64),
+    np.zeros(0),
+    np.zeros(0),
 )
 
 
 @numba.njit(cache=True)
 def _update_tracks(
-    xy,
+    translation,
     velocity,
     yaw,
+    size_wlh,
     class_id,
-    previous_xy,
+    attribute,
+    score,
+    previous_translation,
     previous_velocity,
     previous_yaw,
+    previous_size,
     previous_class,
+    previous_attribute,
+    previous_score,
     seen_s,
     dt_s,
     time_s,
@@ -185,45 +189,59 @@ def _update_tracks(
     """One frame of the tracker in global axes: the detections become tracks, the previous
     tracks they do not continue coast (moved at their velocity) while young enough.
 
-    Returns the tracks' global xy, velocity and yaw (detections first, then the coasted
-    tracks), the indices of the coasted previous tracks, and the tracks in the ego frame.
+    Returns the tracks (the fields of _TRACK_FIELDS and seen_s; detections first, then the
+    coasted tracks) and their translation, velocity and yaw in the ego frame.
     """
     m, p = len(yaw), len(previous_yaw)
     to_global_cos, to_global_sin = math.cos(-heading), math.sin(-heading)
     n = m + p  # at most
-    tracks_xy, tracks_velocity, tracks_yaw = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+    tracks_xyz, tracks_velocity, tracks_yaw = np.empty((n, 3)), np.empty((n, 2)), np.empty(n)
     for i in range(m):
-        x, y, vx, vy = xy[i, 0], xy[i, 1], velocity[i, 0], velocity[i, 1]
-        tracks_xy[i, 0] = ego_xy[0] + (to_global_cos * x + to_global_sin * y)
-        tracks_xy[i, 1] = ego_xy[1] + (-to_global_sin * x + to_global_cos * y)
+        x, y, vx, vy = translation[i, 0], translation[i, 1], velocity[i, 0], velocity[i, 1]
+        tracks_xyz[i, 0] = ego_xy[0] + (to_global_cos * x + to_global_sin * y)
+        tracks_xyz[i, 1] = ego_xy[1] + (-to_global_sin * x + to_global_cos * y)
+        tracks_xyz[i, 2] = translation[i, 2]
         tracks_velocity[i, 0] = to_global_cos * vx + to_global_sin * vy
         tracks_velocity[i, 1] = -to_global_sin * vx + to_global_cos * vy
         tracks_yaw[i] = yaw[i] + heading
     # link: mutual nearest neighbours of the same class within the gate
-    predicted = previous_xy + previous_velocity * dt_s
+    predicted = previous_translation[:, :2] + previous_velocity * dt_s
     distance = np.full((1, p, m), np.inf)
     for a in range(p):
         for b in range(m):
-            d = math.hypot(predicted[a, 0] - tracks_xy[b, 0], predicted[a, 1] - tracks_xy[b, 1])
+            d = math.hypot(predicted[a, 0] - tracks_xyz[b, 0], predicted[a, 1] - tracks_xyz[b, 1])
             if previous_class[a] == class_id[b] and d < gate_m:
                 distance[0, a, b] = d
     coasting = np.ones(p, dtype=np.bool_)
     coasting[_mutual_nearest(distance)[1]] = False
     coasted = np.flatnonzero(coasting & (time_s - seen_s <= coast_s + 1e-9))
-    for k in range(len(coasted)):
-        a = coasted[k]
-        tracks_xy[m + k] = predicted[a]
-        tracks_velocity[m + k] = previous_velocity[a]
-        tracks_yaw[m + k] = previous_yaw[a]
     n = m + len(coasted)
-    tracks_xy, tracks_velocity, tracks_yaw = tracks_xy[:n], tracks_velocity[:n], tracks_yaw[:n]
+    size, classes, attributes = np.empty((n, 3)), np.empty(n, np.int64), np.empty(n, np.int64)
+    scores, seen = np.empty(n), np.empty(n)
+    size[:m], classes[:m], attributes[:m], scores[:m] = size_wlh, class_id, attribute, score
+    seen[:m] = time_s
+    for k in range(len(coasted)):
+        a, row = coasted[k], m + k
+        tracks_xyz[row, 0], tracks_xyz[row, 1] = predicted[a, 0], predicted[a, 1]
+        tracks_xyz[row, 2] = previous_translation[a, 2]
+        tracks_velocity[row] = previous_velocity[a]
+        tracks_yaw[row] = previous_yaw[a]
+        size[row], classes[row], attributes[row] = (
+            previous_size[a],
+            previous_class[a],
+            previous_attribute[a],
+        )
+        scores[row], seen[row] = previous_score[a], seen_s[a]
+    tracks_xyz, tracks_velocity, tracks_yaw = tracks_xyz[:n], tracks_velocity[:n], tracks_yaw[:n]
     # the policy's view: every track in the ego frame
     cos, sin = math.cos(heading), math.sin(heading)
-    out_xy, out_velocity, out_yaw = np.empty((n, 2)), np.empty((n, 2)), np.empty(n)
+    out_xyz, out_velocity, out_yaw = np.empty((n, 3)), np.empty((n, 2)), np.empty(n)
     for i in range(n):
-        x, y = tracks_xy[i, 0] - ego_xy[0], tracks_xy[i, 1] - ego_xy[1]
+        x, y = tracks_xyz[i, 0] - ego_xy[0], tracks_xyz[i, 1] - ego_xy[1]
         vx, vy = tracks_velocity[i, 0], tracks_velocity[i, 1]
-        out_xy[i, 0], out_xy[i, 1] = cos * x + sin * y, -sin * x + cos * y
+        out_xyz[i, 0], out_xyz[i, 1] = cos * x + sin * y, -sin * x + cos * y
+        out_xyz[i, 2] = tracks_xyz[i, 2]
         out_velocity[i, 0], out_velocity[i, 1] = cos * vx + sin * vy, -sin * vx + cos * vy
         out_yaw[i] = (tracks_yaw[i] - heading + math.pi) % (2.0 * math.pi) - math.pi
-    return tracks_xy, tracks_velocity, tracks_yaw, coasted, out_xy, out_velocity, out_yaw
+    tracks = (tracks_xyz, tracks_velocity, tracks_yaw, size, classes, attributes, scores, seen)
+    return tracks, out_xyz, out_velocity, out_yaw

@@ -45,7 +45,6 @@ from enead.world.sim import (
     EGO_SIZE_M,
     EgoState,
     HighwaySimulation,
-    Neighbours,
 )
 
 LATERAL_MODELS = ("sublane", "kinematic")  # decision.env.lateral_model: SUMO's, or this module's
@@ -98,8 +97,6 @@ class KinematicEgoSimulation(HighwaySimulation):
         self.lateral_speed_mps = 0.0
         self._contact: tuple[int, dict[str, Any] | None] | None = None
         self._driving = False  # the policy drives from t = 0, after the warm-up
-        self._neighbours: tuple[int, Neighbours] | None = None
-        self._ego: tuple[int, EgoState] | None = None
         self._lane_heading = 0.0
         self._headings: tuple[float, float] | None = None  # the ego's and its lane's, last step
         self.turning_wh = (0.0, 0.0)  # radial drag SUMO does not see: (consumed, regenerated)
@@ -205,17 +202,9 @@ class KinematicEgoSimulation(HighwaySimulation):
         )
         vehicle.moveTo(EGO_ID, f"{EDGE_ID}_{lane}", position)
 
-    def neighbours(self) -> Neighbours:
-        """SUMO's neighbours, read once per step (the frame and the contact check share them)."""
-        if self._neighbours is None or self._neighbours[0] != self._steps:
-            self._neighbours = (self._steps, super().neighbours())
-        return self._neighbours[1]
-
-    def ego_state(self) -> EgoState:
-        """The ego's pose with its lateral offset (computed once per step)."""
-        if self._ego is None or self._ego[0] != self._steps:
-            self._ego = (self._steps, self._offset_pose(super().ego_state()))
-        return self._ego[1]
+    def _read_ego_state(self) -> EgoState:
+        """The ego's pose with its lateral offset (read once per step, as SUMO's is)."""
+        return self._offset_pose(super()._read_ego_state())
 
     def _offset_pose(self, state: EgoState) -> EgoState:
         """SUMO's pose (the front on the lane centre, the lane's heading) shifted by the ego's

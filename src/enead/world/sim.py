@@ -105,7 +105,8 @@ class HighwaySimulation:
         self.vehicles: dict[str, _VehicleType] = {}  # id -> type, of the vehicles we inserted
         self._next_id = 0
         self._lateral_target: float | None = None  # policy mode
-        self._steps = 0
+        self._steps = 0  # SUMO steps done: the per-step reads below are cached by it
+        self._ego_at = self._neighbours_at = -1
         self._control_every = max(1, round(world.window.control_period_s / world.step_s))
         self.window = TrafficWindow(world, scenario, EGO_ID)
         self._tmp: tempfile.TemporaryDirectory | None = None
@@ -443,6 +444,12 @@ class HighwaySimulation:
         return None
 
     def ego_state(self) -> EgoState:
+        """The ego's state after the last step (read once per step)."""
+        if self._ego_at != self._steps:
+            self._ego, self._ego_at = self._read_ego_state(), self._steps
+        return self._ego
+
+    def _read_ego_state(self) -> EgoState:
         tc = self._tc
         values = self.libsumo.vehicle.getSubscriptionResults(EGO_ID)
         heading = heading_rad(values[tc.VAR_ANGLE])
@@ -462,29 +469,28 @@ class HighwaySimulation:
         )
 
     def neighbours(self) -> Neighbours:
-        """The vehicles within the sensor's range (plus a margin for long vehicles)."""
-        tc = self._tc
+        """The vehicles within the sensor's range (plus a margin for long vehicles), read
+        once per step."""
+        if self._neighbours_at != self._steps:
+            self._neighbours, self._neighbours_at = self._read_neighbours(), self._steps
+        return self._neighbours
+
+    def _read_neighbours(self) -> Neighbours:
+        tc, types = self._tc, self.vehicles
         results = self.libsumo.vehicle.getContextSubscriptionResults(EGO_ID)
-        ids = [v for v in results if v != EGO_ID and v in self.vehicles]
+        ids = [v for v in results if v != EGO_ID and v in types]
+        values = [results[v] for v in ids]
+        kinds = [types[v] for v in ids]
         n = len(ids)
-        front = np.empty((n, 2))
-        angle = np.empty(n)
-        speed = np.empty(n)
-        lateral = np.empty(n)
-        track = np.empty(n, dtype=np.int64)
-        vehicle_class = np.empty(n, dtype=np.int8)
-        size = np.empty((n, 3))
-        for i, vehicle_id in enumerate(ids):
-            values = results[vehicle_id]
-            front[i] = values[tc.VAR_POSITION]
-            angle[i] = values[tc.VAR_ANGLE]
-            speed[i] = values[tc.VAR_SPEED]
-            lateral[i] = values[tc.VAR_SPEED_LAT]
-            vehicle_type = self.vehicles[vehicle_id]
-            track[i] = int(vehicle_id[1:])
-            vehicle_class[i] = vehicle_type.vehicle_class
-            size[i] = vehicle_type.size_lwh
-        return Neighbours(track, vehicle_class, size, front, _heading(angle), speed, lateral)
+        return Neighbours(
+            np.array([int(v[1:]) for v in ids], dtype=np.int64),
+            np.array([k.vehicle_class for k in kinds], dtype=np.int8),
+            np.array([k.size_lwh for k in kinds], dtype=np.float64).reshape(n, 3),
+            np.array([x[tc.VAR_POSITION] for x in values], dtype=np.float64).reshape(n, 2),
+            _heading(np.array([x[tc.VAR_ANGLE] for x in values], dtype=np.float64)),
+            np.array([x[tc.VAR_SPEED] for x in values], dtype=np.float64),
+            np.array([x[tc.VAR_SPEED_LAT] for x in values], dtype=np.float64),
+        )
 
     def battery_energy_wh(self) -> tuple[float, float]:
         """SUMO's own battery totals for the ego: (consumed, regenerated) in Wh."""
