@@ -12,7 +12,7 @@ from scipy import stats
 
 from enead.decision.metrics import summarise as pool_episodes
 from enead.report import intervals
-from enead.report.claims import interval_claims
+from enead.report.claims import interval_claims, premises
 from enead.report.end_to_end import write_report
 from enead.report.summary import PAPER, summarise
 
@@ -275,3 +275,37 @@ def test_the_shield_is_compared_with_the_same_network_route_by_route(tmp_path):
     assert summary["shield_claims"]["enead"]["collision_share"]["verdict"] == "met"
     report = (tmp_path / "report.md").read_text()
     assert "| enead | collided routes: shielded - unshielded (share) | -0.267 |" in report
+
+
+def test_a_dr_gain_made_by_crashed_drives_fails_its_premise(tmp_path):
+    """EneAD and Auto drive alike on the routes neither crashes; on a third of the routes
+    Auto crashes early, where its drive's steady Ene-D is high: the DR increase is met
+    over all the pairs, not on the whole drives, so its premise fails and the report says
+    so. Without a crash both verdicts agree and the premise holds."""
+    rng = np.random.default_rng(8)
+    auto = route_episodes(rng, 30, ene_p=0.3, ene_d=15.0, noise=0.01)
+    enead = [dict(e) for e in auto]
+    for e in auto[:10]:
+        e.update(collided=True, ene_d_steady=60.0)  # a short drive that ends braking hard
+    claims = interval_claims({"enead": enead, "auto": auto}, PAPER)
+    assert claims["dr_increase_vs_auto_pct"]["verdict"] == "met"
+    whole = claims["dr_increase_vs_auto_pct_whole_drives"]
+    assert (whole["pairs"], whole["whole_pairs"]) == (30, 20)
+    assert whole["bands"]["low"]["estimate"] == pytest.approx(0.0, abs=1e-9)
+    assert whole["verdict"] == "not met"
+    for name, episodes in (("enead", enead), ("auto", auto)):
+        folder = tmp_path / "end_to_end" / name
+        folder.mkdir(parents=True)
+        (folder / "metrics.json").write_text(json.dumps(framework(name, episodes)))
+    targets = summarise(tmp_path)["targets"]
+    _, whole_drives = targets["dr_increase_vs_auto_pct"]["rests_on"]
+    assert whole_drives["holds"] is False
+    assert whole_drives["measured"]["pairs without a collision"] == 20
+    write_report(tmp_path)
+    report = (tmp_path / "report.md").read_text()
+    assert "rests on: the DR verdict does not rest on the drives a collision cut short" in report
+    # the same routes without the crashes: both verdicts are "not met", the premise holds
+    for e in auto[:10]:
+        e.update(collided=False, ene_d_steady=15.0)
+    same = premises(None, None, None, interval_claims({"enead": enead, "auto": auto}, PAPER))
+    assert same["dr_increase_vs_auto_pct"][1]["holds"] is True

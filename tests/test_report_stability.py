@@ -63,6 +63,9 @@ def test_a_claim_that_holds_on_one_sample_and_fails_on_another_is_flipped(tmp_pa
     assert written["b"]["targets"]["ene_p_reduction_vs_auto"]["verdict"] == "not met"
     text = out.read_text()
     assert "| a (20 routes) | b (40 routes) |" in text and "**flipped**" in text
+    # what each verdict rests on, per sample: no drive crashed, so the DR premise holds
+    assert "cut short: judged on the route pairs where neither" in text
+    assert "it is the same | holds | holds |" in text and "| not measured | not measured |" in text
     assert text == capsys.readouterr().out
 
 

@@ -58,10 +58,17 @@ def interval_claims(
         verdict = intervals.combined([c["verdict"] for c in bands.values()])
         return {"bands": bands, "verdict": verdict}
 
+    enead_whole, auto_whole, pairs = whole_drive_pairs(enead, auto)
     claims = {
         # Auto's Ene-P over EneAD's: the reduction factor
         "ene_p_reduction_vs_auto": per_band(auto, enead, "ene_p", "ratio", low),
         "dr_increase_vs_auto_pct": per_band(enead, auto, "dr_steady", "pct_change", dr_low),
+        # the same on the route pairs that no collision cut short (the DR claim's premise)
+        "dr_increase_vs_auto_pct_whole_drives": {
+            **per_band(enead_whole, auto_whole, "dr_steady", "pct_change", dr_low),
+            "pairs": pairs,
+            "whole_pairs": len(enead_whole),
+        },
         "ttc_r_vs_auto": intervals.claim(enead, auto, "ttc_r", "difference", 0.0, "<="),
         "ac_vs_auto": intervals.claim(enead, auto, "ac", "difference", 0.0, "<="),
         "dec_vs_auto": intervals.claim(enead, auto, "dec", "difference", 0.0, "<="),
@@ -72,6 +79,18 @@ def interval_claims(
             enead, oracle, "ene_p", "ratio", paper["oracle_gap_max"], "<="
         )
     return claims
+
+
+def whole_drive_pairs(
+    a: list[dict[str, Any]], b: list[dict[str, Any]]
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], int]:
+    """The paired drives of ``a`` and ``b`` (same band, route, seed) that neither ended in
+    a collision, as two aligned lists, and the number of pairs before the cut."""
+    left, right = intervals.pair_routes(a, b)
+    whole = [
+        (x, y) for x, y in zip(left, right, strict=True) if not (x["collided"] or y["collided"])
+    ]
+    return [x for x, _ in whole], [y for _, y in whole], len(left)
 
 
 def agent_claims(jobs: dict[str, dict[str, Any]], ours: str = "enead") -> dict[str, Any]:
@@ -154,10 +173,14 @@ IN_LOOP_AGREEMENT_MIN = 0.8
 
 
 def premises(
-    in_loop: dict[str, Any] | None, perception_nds: float | None, requirement: float | None
+    in_loop: dict[str, Any] | None,
+    perception_nds: float | None,
+    requirement: float | None,
+    claims: dict[str, Any] | None = None,
 ) -> dict[str, list[dict[str, Any]]]:
     """{claim: [{premise, measured, holds, if_not}]}: what each claim's verdict assumes,
-    measured in this run; ``holds`` is None where the run did not measure it."""
+    measured in this run; ``holds`` is None where the run did not measure it. ``claims``:
+    interval_claims' result, for the DR claim's premise on the whole drives."""
     per_level = (in_loop or {}).get("per_true_level") or {}
     agreement = {
         "premise": "EneAD's in-loop classifier picks the route's true level in at least "
@@ -181,8 +204,41 @@ def premises(
     return {
         "oracle_gap": [agreement],
         "ene_p_reduction_vs_auto": [meets],
-        "dr_increase_vs_auto_pct": [meets],
+        "dr_increase_vs_auto_pct": [meets, whole_drives_premise(claims or {})],
     }
+
+
+def whole_drives_premise(claims: dict[str, Any]) -> dict[str, Any]:
+    """The DR verdict does not rest on the drives a collision cut short: judged on the
+    route pairs where neither drive ended in a collision, it is the same verdict."""
+    whole = claims.get("dr_increase_vs_auto_pct_whole_drives")
+    full = (claims.get("dr_increase_vs_auto_pct") or {}).get("verdict")
+    measured = None
+    if whole is not None:
+        measured = {
+            "pairs": whole["pairs"],
+            "pairs without a collision": whole["whole_pairs"],
+            "verdict on them": whole["verdict"] or "none (a band without such a pair)",
+            **{
+                f"{band} change on them (%)": c["estimate"]
+                for band, c in whole["bands"].items()
+                if c.get("estimate") is not None
+            },
+        }
+    return {
+        "premise": "the DR verdict does not rest on the drives a collision cut short: "
+        "judged on the route pairs where neither EneAD's nor Auto's drive ended in a "
+        "collision, it is the same",
+        "measured": measured,
+        "holds": None if whole is None or whole["verdict"] is None else whole["verdict"] == full,
+        "if_not": "the DR verdict depends on which framework's drives crashed (a crashed "
+        "drive ends early, over a part of its route, at the speed it had), not on the "
+        "energy per km of driving the routes alone",
+    }
+
+
+def _figure(value: Any) -> str:
+    return f"{value:.3g}" if isinstance(value, int | float) else str(value)
 
 
 def attach_premises(targets: dict[str, Any], rests_on: dict[str, list]) -> None:
@@ -198,7 +254,7 @@ def premise_notes(targets: dict[str, Any]) -> list[str]:
         for premise in target.get("rests_on", []):
             if premise["holds"] is False:
                 measured = ", ".join(
-                    f"{name} {value:.3g}" for name, value in premise["measured"].items()
+                    f"{name} {_figure(value)}" for name, value in premise["measured"].items()
                 )
                 notes.append(
                     f"- **{LABELS.get(key, key)}** rests on: {premise['premise']}. Measured: "

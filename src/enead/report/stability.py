@@ -99,6 +99,28 @@ def markdown(rows: list[dict[str, Any]], sizes: dict[str, int]) -> list[str]:
     ]
 
 
+def premises_markdown(samples: dict[str, dict[str, Any]]) -> list[str]:
+    """Whether each claim's premises (summary.json ``targets.<claim>.rests_on``) hold in
+    each sample: holds, fails, or not measured."""
+    names = list(samples)
+    rows: dict[tuple[str, str], dict[str, str]] = {}
+    for name, targets in samples.items():
+        for key, target in targets.items():
+            for premise in target.get("rests_on", []):
+                state = {True: "holds", False: "**fails**", None: "not measured"}
+                rows.setdefault((LABELS.get(key, key), premise["premise"]), {})[name] = state[
+                    premise["holds"]
+                ]
+    if not rows:
+        return []
+    cells = [[claim, text, *(v.get(n, "-") for n in names)] for (claim, text), v in rows.items()]
+    return [
+        "What each verdict rests on beyond its routes, per sample:",
+        "",
+        *table(["claim", "premise", *names], cells),
+    ]
+
+
 def plot(path: Path, rows: list[dict[str, Any]]) -> None:
     """One panel per claim: each sample's estimate and 95 % interval against the claim's
     bound (enead.report.claims.interval_panels)."""
@@ -140,7 +162,8 @@ def main(argv: list[str] | None = None) -> int:
         name: c["frameworks"]["enead"]["overall"]["episodes"] for name, c in comparisons.items()
     }
     rows = compare({n: c["targets"] for n, c in comparisons.items()})
-    text = "\n".join(markdown(rows, sizes)) + "\n"
+    premises = premises_markdown({n: c["targets"] for n, c in comparisons.items()})
+    text = "\n".join(markdown(rows, sizes) + premises) + "\n"
     for path in (args.out, args.figure, args.json):
         if path:
             path.parent.mkdir(parents=True, exist_ok=True)

@@ -144,10 +144,8 @@ def compare_jobs(end_to_end: dict[str, dict[str, Any]]) -> dict[str, Any]:
         if b in enead and b in oracle
     }
     loop = (end_to_end.get("enead") or {}).get("in_loop_classifier")
-    targets = judged(
-        _targets(frameworks, reduction, dr_increase, gap),
-        interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER),
-    )
+    claims = interval_claims({k: m.get("episodes") for k, m in end_to_end.items()}, PAPER)
+    targets = judged(_targets(frameworks, reduction, dr_increase, gap), claims)
     enead_job = end_to_end.get("enead") or {}
     attach_premises(
         targets,
@@ -155,6 +153,7 @@ def compare_jobs(end_to_end: dict[str, dict[str, Any]]) -> dict[str, Any]:
             loop,
             ((frameworks.get("enead") or {}).get("overall") or {}).get("perception_nds"),
             (enead_job.get("perception") or {}).get("requirement"),
+            claims,
         ),
     )
     return {
