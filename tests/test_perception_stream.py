@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
+import torch
 
 from enead.config import VehicleEnergyParams, compose_groups
 from enead.perception.configuration import Configuration, fill_linear, key_frames
 from enead.perception.emulator import emulate, ground_truth
 from enead.perception.nds import Boxes, vehicle_metrics
+from enead.perception.prediction import Predictor, TrajectoryNet
 from enead.perception.stream import PerceptionStream
 from enead.perception.streaming import StreamingEmulator
 from enead.world.clip import record
@@ -101,3 +105,46 @@ def test_misses_stay_correlated_over_the_skipped_frames(shared, clip):
         return same / max(1, same + changed)
 
     assert agreement(1) > agreement(10)
+
+
+@pytest.mark.parametrize("skip", [1, 3])
+def test_a_predicted_skipped_frame_is_the_whole_windows_fill_of_that_frame(shared, clip, skip):
+    """The stream predicts each key frame's tracks once and fills one frame at a time; the
+    evaluator fills every frame of the kept window at once (Predictor.fill). Frame by frame
+    the stream must give that fill's last frame, bit for bit, and count the network's
+    FLOPs once per key frame as its share of the window's."""
+    torch.manual_seed(0)
+    predictor = Predictor(TrajectoryNet(hidden=16))
+    stream = PerceptionStream(
+        shared["perception"],
+        Configuration("bevfusion", skip, "prediction"),
+        "fog",
+        2,
+        shared["device"],
+        np.random.default_rng(4),
+        predictor=predictor,
+    )
+    period, flops, predicted_frames = skip + 1, 0.0, 0
+    for f in range(clip.frames):
+        ours = stream.step(clip.at(f))
+        key_index, latest = stream._keys[-1]
+        flops += stream.flops_per_run if f % period == 0 else 0.0
+        if f == key_index:
+            continue
+        first = stream._keys[0][0]
+        poses = np.asarray(stream._poses)[-(f - first + 1) :]
+        window = SimpleNamespace(
+            time_s=poses[:, 0], ego_xy=poses[:, 1:3], ego_heading_rad=poses[:, 3]
+        )
+        key = Boxes.concat([b for _, b in stream._keys], [k - first for k, _ in stream._keys])
+        key_of_frame = (np.arange(f - first + 1) // period) * period
+        filled, extra = predictor.fill(window, key, key_of_frame, 0.05)
+        theirs = filled.select(filled.frame == f - first)
+        if f == key_index + 1 and len(key):
+            flops += extra * len(latest) / len(key)
+        predicted_frames += extra > 0
+        assert len(ours) == len(theirs)
+        for name in ("translation", "size_wlh", "yaw", "velocity", "class_id", "score"):
+            np.testing.assert_array_equal(getattr(ours, name), getattr(theirs, name), name)
+        assert stream.flops == flops
+    assert predicted_frames > clip.frames // 4  # the network predicted most skipped frames

@@ -242,9 +242,24 @@ class Predictor:
         from enead.perception.configuration import expand_rows, fill_linear
 
         linear = fill_linear(clip, key, key_of_frame)
+        predicted = self.predict_keys(clip, key, key_of_frame, step_s)
+        if predicted is None:
+            return linear, 0.0
+        source, _ = expand_rows(key, key_of_frame)
+        frame = linear.frame
+        lag = frame - key.frame[source]
+        predicted.place(linear, source, lag, clip.ego_heading_rad[frame], clip.ego_xy[frame])
+        return linear, predicted.flops
+
+    def predict_keys(
+        self, clip: Clip, key: Boxes, key_of_frame: NDArray, step_s: float
+    ) -> PredictedKeys | None:
+        """Each key detection's track followed back over the key frames and, where it spans
+        HISTORY of them, its next HORIZON frames predicted by the network (None: no track is
+        that long, or one key frame only). Reads only the key frames' ego poses."""
         keys = np.unique(key_of_frame)
         if len(keys) < 2:
-            return linear, 0.0
+            return None
         spacing = int(keys[1] - keys[0])
         heading = clip.ego_heading_rad
         # key detections in global coordinates
@@ -259,7 +274,7 @@ class Predictor:
         valid = np.all(np.stack(chain) >= 0, axis=0)
         predicted_rows = np.flatnonzero(valid)
         if len(predicted_rows) == 0:
-            return linear, 0.0
+            return None
         rows = np.stack(chain[::-1], axis=1)[predicted_rows]  # oldest first
         positions = np.stack([gx[rows], gy[rows]], axis=-1)
         feats, rotation = features(
@@ -267,19 +282,41 @@ class Predictor:
         )
         with torch.no_grad():
             local = self.net(torch.from_numpy(feats)).numpy()
-        displacement = np.einsum("nji,nhj->nhi", rotation, local)  # back to global axes
-        # replace the linear boxes of predicted rows in the skipped frames
-        out = linear
-        source, _ = expand_rows(key, key_of_frame)
-        lag = out.frame - key.frame[source]
         index = np.full(len(key), -1)
         index[predicted_rows] = np.arange(len(predicted_rows))
+        return PredictedKeys(
+            gx,
+            gy,
+            index,
+            np.einsum("nji,nhj->nhi", rotation, local),  # back to global axes
+            float(self.flops_per_object * len(predicted_rows)),
+        )
+
+
+@dataclass
+class PredictedKeys:
+    """The network's predictions for the key detections (Predictor.predict_keys)."""
+
+    gx: NDArray  # each key detection's global position
+    gy: NDArray
+    index: NDArray  # each key detection's row in ``displacement`` (-1: not predicted)
+    displacement: NDArray  # (predicted, HORIZON, 2) global displacements, frames 1..HORIZON
+    flops: float  # the network's, for every predicted detection
+
+    def place(
+        self, out: Boxes, source: NDArray, lag: NDArray, heading_rad: NDArray, ego_xy: NDArray
+    ) -> None:
+        """Replace, in place, the linear boxes ``out`` by the predictions where a skipped
+        frame lies within the horizon of a predicted detection. Per row of ``out``: the key
+        row it was filled from, the frames since that key frame, and its frame's ego pose."""
+        index = self.index
         use = (lag > 0) & (lag <= HORIZON) & (index[source] >= 0)
         which, horizon = index[source[use]], lag[use] - 1
-        target_frame = out.frame[use]
-        pos = np.column_stack([gx[source[use]], gy[source[use]]]) + displacement[which, horizon]
-        th = heading[target_frame]
-        delta = pos - clip.ego_xy[target_frame]
+        pos = (
+            np.column_stack([self.gx[source[use]], self.gy[source[use]]])
+            + self.displacement[which, horizon]
+        )
+        th = heading_rad[use]
+        delta = pos - ego_xy[use]
         out.translation[use, 0] = np.cos(th) * delta[:, 0] + np.sin(th) * delta[:, 1]
         out.translation[use, 1] = -np.sin(th) * delta[:, 0] + np.cos(th) * delta[:, 1]
-        return out, float(self.flops_per_object * len(predicted_rows))

@@ -69,6 +69,7 @@ class PerceptionStream:
         period = configuration.skip + 1
         self._poses: deque[tuple[float, float, float, float]] = deque(maxlen=history * period)
         self._keys: deque[tuple[int, Boxes]] = deque(maxlen=history)
+        self._predicted = None  # (key frame, Predictor.predict_keys of the kept keys, offset)
 
     @property
     def detects_next(self) -> bool:
@@ -110,33 +111,51 @@ class PerceptionStream:
         return self._fill(index)
 
     def _fill(self, index: int) -> Boxes:
-        """Skipped frame ``index`` from the key frames kept, by the configured interpolation."""
-        if self.configuration.interpolation == "linear":
-            # the last key frame and this one are all the linear filling reads
-            key_index, key = self._keys[-1]
-            poses = np.asarray([self._poses[key_index - index - 1], self._poses[-1]])
-            window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
-            filled = fill_linear(window, key, np.zeros(2, dtype=int))
-            out = filled.select(filled.frame == 1)
-            out.frame = np.zeros(len(out), dtype=int)
-            return out
-        first = self._keys[0][0]
-        poses = np.asarray(self._poses)[-(index - first + 1) :]  # frames first..index
-        window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
-        key = Boxes.concat([boxes for _, boxes in self._keys], [k - first for k, _ in self._keys])
-        key_of_frame = ((np.arange(index - first + 1)) // (self.configuration.skip + 1)) * (
-            self.configuration.skip + 1
+        """Skipped frame ``index`` from the key frames kept, by the configured interpolation:
+        the last key frame's detections moved at their velocity (what the linear filling
+        reads of a clip: that key frame's pose and this frame's), and with ``prediction``
+        the network's positions for the tracks it predicts (the window's key frames and
+        their poses; computed once per key frame, as they are the same until the next)."""
+        key_index, key = self._keys[-1]
+        poses = np.asarray([self._poses[key_index - index - 1], self._poses[-1]])
+        filled = fill_linear(
+            _Window(poses[:, 0], poses[:, 1:3], poses[:, 3]), key, np.zeros(2, int)
         )
-        filled, extra_flops = self.predictor.fill(window, key, key_of_frame, self.step_s)
-        latest = self._keys[-1]
-        if index == latest[0] + 1 and len(key):
-            # the network predicts every horizon of an object at once, so its FLOPs count
-            # once per key frame: the latest key frame's share of this call's
-            self.flops += extra_flops * len(latest[1]) / len(key)
-        last = filled.frame == index - first
-        out = filled.select(last)
+        out = filled.select(filled.frame == 1)
+        if self.configuration.interpolation == "prediction":
+            predicted, offset = self._predicted_keys(index)
+            if index == key_index + 1 and predicted is not None:
+                # the network predicts every horizon of an object at once, so its FLOPs
+                # count once per key frame: the latest key frame's share of the window's
+                self.flops += predicted.flops * len(key) / (offset + len(key))
+            if predicted is not None:
+                n = len(out)
+                predicted.place(
+                    out,
+                    offset + np.arange(n),  # the key frame's rows among the kept key frames'
+                    np.full(n, index - key_index),
+                    np.full(n, poses[1, 3]),
+                    np.tile(poses[1, 1:3], (n, 1)),
+                )
         out.frame = np.zeros(len(out), dtype=int)
         return out
+
+    def _predicted_keys(self, index: int):
+        """(the predictor's PredictedKeys of the kept key frames or None, the latest key
+        frame's first row among them), for the key frames kept at frame ``index``."""
+        key_index = self._keys[-1][0]
+        if self._predicted is None or self._predicted[0] != key_index:
+            first = self._keys[0][0]
+            poses = np.asarray(self._poses)[-(index - first + 1) :]  # frames first..index
+            window = _Window(poses[:, 0], poses[:, 1:3], poses[:, 3])
+            keys = Boxes.concat(
+                [boxes for _, boxes in self._keys], [k - first for k, _ in self._keys]
+            )
+            period = self.configuration.skip + 1
+            key_of_frame = (np.arange(index - first + 1) // period) * period
+            predicted = self.predictor.predict_keys(window, keys, key_of_frame, self.step_s)
+            self._predicted = (key_index, predicted, len(keys) - len(self._keys[-1][1]))
+        return self._predicted[1], self._predicted[2]
 
 
 def _prediction_history() -> int:
