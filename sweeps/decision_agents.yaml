@@ -6,7 +6,7 @@ experiment: decision
 # Two jobs side by side (joblib, 2 workers), each stepping its environment in its own worker
 # process instead of a collector process, as in sweeps/decision_policies.yaml.
 overrides:
-  - seed=0,1,2
+  - seed=0,1,2,3,4               # issue 20: five training seeds per agent
   - agent=enead,pdqn,rpdqn,pddpg,rule
   - hydra/callbacks=decision_table
   - hydra/launcher=local        # joblib, 2 workers (conf/hydra/launcher/local.yaml)

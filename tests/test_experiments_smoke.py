@@ -44,7 +44,7 @@ def test_experiment_runs_at_ci_size(tmp_path, name):
     assert not undocumented(metrics, name), f"written but not in docs/metrics.md ({name})"
 
 
-# recipes of many jobs (decision_agents: 5 agents x 3 seeds; decision_ablation: 2 x 2, about
+# recipes of many jobs (decision_agents: 5 agents x 5 seeds; decision_ablation: 2 x 2, about
 # 3 min; gym_agents: 2 x 5) take minutes even at CI size; the ablation's pairing is tested in
 # test_report_ablation
 SLOW_RECIPES = {"decision_agents", "decision_ablation", "gym_agents"}

@@ -2,8 +2,8 @@
 
 ``--full`` adds the paper's tables that do not fit the default run's hour: the four encoders'
 classifier table, the tuning methods' curves with the meta transfer (10 seeds), the RL
-table of five agents over three seeds, and the end-to-end comparison on 300 test routes of
-2 minutes, none of them a training scene (about 5 more hours on 2 cores).
+table of five agents over five seeds, and the end-to-end comparison on 300 test routes of
+2 minutes, none of them a training scene (about 7 more hours on 2 cores).
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
@@ -157,7 +157,7 @@ EXTENDED = (
     Stage(
         "agents",
         "decision",
-        "the RL table: EneAD, P-DQN, RP-DQN, P-DDPG and the rule driver over three seeds",
+        "the RL table: EneAD, P-DQN, RP-DQN, P-DDPG and the rule driver over five seeds",
         recipe="decision_agents",
         marker="decision_agents.md",
         inputs=(LEVELS, ("decision.env.perception.dictionary", DICTIONARY)),
