@@ -56,7 +56,7 @@ bench: $(STAMP) ## Performance benchmarks (figures go to docs/performance.md by 
 reproduce: $(STAMP) ## The whole EneAD pipeline on the embedded world -> reports/default/report.md
 	$(PY) -m enead.reproduce
 
-reproduce-full: $(STAMP) ## The same plus the encoder, tuning-study, 3-seed RL tables and 300 routes end to end (about 6 h)
+reproduce-full: $(STAMP) ## The same plus the encoder, tuning-study, 5-seed RL tables, 300 routes end to end and 50 per requirement (about 8.5 h)
 	$(PY) -m enead.reproduce --full
 
 reproduce-smoke: $(STAMP) ## The same pipeline at CI size (a few minutes) -> reports/smoke/

@@ -563,3 +563,13 @@ def test_the_test_routes_at_scale_are_no_scene_of_any_training_set(compose_cfg):
         r for r in draw_scenarios(world, smoke.routes, smoke.route_seed) if r.split == "test"
     ]
     assert len(smoke_test) == 2 and {r.duration_s for r in smoke_test} == {8.0}
+    # env=requirements_at_scale (reproduce --full's requirements_at_scale): 50 such routes
+    requirements, _, _ = env_of("env@end_to_end.env=requirements_at_scale")
+    per_requirement = [
+        r
+        for r in draw_scenarios(world, requirements.routes, requirements.route_seed)
+        if r.split == "test"
+    ]
+    assert len(per_requirement) == 50 and {r.duration_s for r in per_requirement} == {120.0}
+    assert {r.density_band for r in per_requirement} == {"low", "medium", "high"}
+    assert not {_scene(r) for r in per_requirement} & (dataset | training)

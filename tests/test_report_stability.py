@@ -101,3 +101,29 @@ def test_the_report_shows_the_run_at_scale_and_whether_its_verdicts_hold(tmp_pat
     write_stage(tmp_path / "b" / "end_to_end", 1, 20, enead_ene_p=0.3)
     assert write_report(tmp_path / "b")["at_scale"] is None
     assert "End to end at scale" not in (tmp_path / "b" / "report.md").read_text()
+
+
+def test_the_report_shows_the_requirements_at_scale_beside_the_default_stage(tmp_path):
+    """reproduce --full's requirements_at_scale: A1..A8 on more routes, a table, CSV and
+    figure of their own under the requirements section; summary.json key null without it."""
+    rng = np.random.default_rng(3)
+    write_stage(tmp_path / "end_to_end", 1, 10, enead_ene_p=0.3)
+    for stage, routes in (("requirements", 11), ("requirements_at_scale", 50)):
+        for index, threshold in enumerate((0.69, 0.70, 0.71), start=1):
+            job = framework("enead", route_episodes(rng, routes, ene_p=0.3, ene_d=15.0))
+            job["perception"]["requirement"] = threshold
+            (tmp_path / stage / f"A{index}").mkdir(parents=True)
+            (tmp_path / stage / f"A{index}" / "metrics.json").write_text(json.dumps(job))
+    summary = write_report(tmp_path)
+    at_scale = summary["requirements_at_scale"]
+    assert list(at_scale) == ["A1", "A2", "A3"] and at_scale["A2"]["threshold"] == 0.70
+    assert at_scale["A1"]["episodes"] == 50 and summary["requirements"]["A1"]["episodes"] == 11
+    report = (tmp_path / "report.md").read_text()
+    section = report.split("## Accuracy requirements A1..A8", 1)[1]
+    assert "### At scale (`reproduce --full`'s requirements_at_scale stage)" in section
+    assert "on 50 test routes of 2 minutes each" in section
+    assert (tmp_path / "tables" / "requirements_at_scale.csv").is_file()
+    assert (tmp_path / "figures" / "requirements_at_scale.png").stat().st_size > 5000
+    (tmp_path / "b").mkdir()
+    write_stage(tmp_path / "b" / "end_to_end", 1, 10, enead_ene_p=0.3)
+    assert write_report(tmp_path / "b")["requirements_at_scale"] is None

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from enead.pipeline.requirement_drives import requirement_thresholds
 from enead.reproduce import FRAMEWORKS, REQUIREMENTS, STAGES, main
 
 from .metrics_doc import undocumented, unwritten
@@ -157,7 +158,13 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     import enead.reproduce as reproduce
 
     stages = {s.name: s for s in reproduce.EXTENDED}
-    assert list(stages) == ["encoders", "tuning_study", "agents", "end_to_end_at_scale"]
+    assert list(stages) == [
+        "encoders",
+        "tuning_study",
+        "agents",
+        "end_to_end_at_scale",
+        "requirements_at_scale",
+    ]
     commands = []
 
     def fake_run(command, *args, **kwargs):  # the stage's job: its table, or its jobs' metrics
@@ -167,10 +174,14 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
         stage = stages[folder.name]
         if stage.marker:
             (folder / stage.marker).write_text("# a table\n")
-        for job in stage.jobs:
+        driven = [c.split("=", 1)[1].split(",") for c in command if "accuracy.default=" in c]
+        for job in driven[0] if driven else stage.jobs:  # requirements: the driven ones
             (folder / job).mkdir()
-            (folder / job / "metrics.json").write_text("{}\n")
+            metrics = {"perception": {"requirement": thresholds[job]}} if driven else {}
+            (folder / job / "metrics.json").write_text(json.dumps(metrics) + "\n")
         return subprocess.CompletedProcess(command, 0)
+
+    thresholds = requirement_thresholds(["+experiment=end_to_end", "+smoke=ci"])
 
     monkeypatch.setattr(reproduce.subprocess, "run", fake_run)
     (tmp_path / "tuning").mkdir()
@@ -185,7 +196,14 @@ def test_the_full_runs_extra_stages_by_recipe_or_module_until_their_table_exists
     for name in stages:
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "done"
         assert reproduce.run_stage(stages[name], tmp_path / name, smoke=True)[0] == "cached"
-    encoders, study, agents, at_scale = commands
+    encoders, study, agents, at_scale, requirements = commands
+    # the requirements A1..A8 on 50 test routes of 2 min, one drive each
+    assert "+experiment=end_to_end" in requirements and "end_to_end.repeats=1" in requirements
+    assert "env@end_to_end.env=requirements_at_scale" in requirements
+    # no dictionary instance (this test's): every requirement has A1's configuration map
+    assert "accuracy.default=A1" in requirements
+    shared = json.loads((tmp_path / "requirements_at_scale" / "A8" / "metrics.json").read_text())
+    assert shared["drives_of"] == "A1"
     # the end-to-end recipe on 300 test routes of 2 min, one drive each, the CI's under smoke
     assert "+experiment=end_to_end" in at_scale and "+smoke=ci" in at_scale
     assert "env@end_to_end.env=test_at_scale" in at_scale and "end_to_end.repeats=1" in at_scale

@@ -2,8 +2,9 @@
 
 ``--full`` adds the paper's tables that do not fit the default run's hour: the four encoders'
 classifier table, the tuning methods' curves with the meta transfer (10 seeds), the RL
-table of five agents over five seeds, and the end-to-end comparison on 300 test routes of
-2 minutes, none of them a training scene (about 7 more hours on 2 cores).
+table of five agents over five seeds, the end-to-end comparison on 300 test routes of
+2 minutes and EneAD at the accuracy requirements A1..A8 on 50 such routes each, none of them
+a training scene (about 7.5 more hours on 2 cores).
 
 Each stage is an experiment (conf/experiment/NAME.yaml) run as ``python -m enead.train`` into
 ``reports/<run>/<stage>/``. A stage whose metrics.json exists with the same overrides and the
@@ -172,6 +173,16 @@ EXTENDED = (
         # one drive per route: more routes, not more noise draws of the same ones
         overrides=("env@end_to_end.env=test_at_scale", "end_to_end.repeats=1"),
     ),
+    Stage(
+        "requirements_at_scale",
+        "end_to_end",
+        "EneAD end to end at A1..A8 on 50 test routes of 2 min, apart from every training set",
+        recipe="accuracy_requirements",
+        jobs=REQUIREMENTS,
+        inputs=_END_TO_END_INPUTS,
+        one_drive_per_configuration_map=True,
+        overrides=("env@end_to_end.env=requirements_at_scale", "end_to_end.repeats=1"),
+    ),
 )
 
 
@@ -315,7 +326,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--full",
         action="store_true",
-        help="also what exceeds the default hour: encoders, tuning study, RL agents, 300 routes",
+        help="also what exceeds the default hour: encoders, tuning study, RL agents, 300 "
+        "routes end to end, 50 per accuracy requirement",
     )
     parser.add_argument("--run", default=None, help="report name (default: default or smoke)")
     parser.add_argument(

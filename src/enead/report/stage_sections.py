@@ -24,11 +24,25 @@ from enead.report.summary import (
 
 
 def requirements_section(lines, summary, figures, tables) -> None:
-    requirements = summary["requirements"]
     lines += ["## Accuracy requirements A1..A8 (EneAD end to end)", ""]
-    if not requirements:
+    if not summary["requirements"]:
         lines += ["The requirements stage has no results in this run.", ""]
         return
+    _requirements_table(lines, summary["requirements"], figures, tables, "requirements")
+    at_scale = summary.get("requirements_at_scale")
+    if at_scale:
+        routes = next(iter(at_scale.values())).get("episodes")
+        lines += [
+            "### At scale (`reproduce --full`'s requirements_at_scale stage)",
+            "",
+            f"The same requirements on {routes} test routes of 2 minutes each, one drive per "
+            "route, drawn apart from every training set (conf/env/requirements_at_scale.yaml).",
+            "",
+        ]
+        _requirements_table(lines, at_scale, figures, tables, "requirements_at_scale")
+
+
+def _requirements_table(lines, requirements, figures, tables, stem: str) -> None:
     keys = ("threshold", "perception_nds", "ene_p", "ene_d", "dr", "ttc_r", "collisions")
     header = [
         "requirement",
@@ -58,14 +72,14 @@ def requirements_section(lines, summary, figures, tables) -> None:
             "",
         ]
     _csv(
-        tables / "requirements.csv",
+        tables / f"{stem}.csv",
         header,
         [[n] + [v[k] for k in keys] for n, v in requirements.items()],
     )
-    requirement_plot(figures / "requirements.png", requirements)
+    requirement_plot(figures / f"{stem}.png", requirements)
     figure(
         lines,
-        "requirements.png",
+        f"{stem}.png",
         "Ene-P, Ene-D and TTC-R at A1..A8 (paper: Fig. 'Effect of Accuracy Requirements')",
     )
 

@@ -23,6 +23,7 @@ from enead.report.claims import (
 BANDS = ("low", "medium", "high", "overall")
 # reproduce --full's end-to-end stage at scale (its own section and summary.json key)
 AT_SCALE = "end_to_end_at_scale"
+REQUIREMENTS_AT_SCALE = "requirements_at_scale"
 # An episode record carries its env's decision period and frames per step; records written
 # before 2026-12-18 do not, and their runs used the env's default (0.1 s, two 20 Hz frames).
 LEGACY_STEP_S, LEGACY_FRAMES_PER_STEP = 0.1, 2
@@ -188,22 +189,11 @@ def summarise(root: Path) -> dict[str, Any]:
     """The summary.json content of the run folder ``root``."""
     end_to_end = load_jobs(root / "end_to_end")
     comparison = compare_jobs(end_to_end)
-    requirements = {}
-    for name, metrics in load_jobs(root / "requirements").items():
-        overall = metrics["test"]["overall"]
-        requirements[name] = {
-            "threshold": metrics["perception"]["requirement"],
-            # the requirement whose drives these are (the same configuration at every
-            # level, enead.pipeline.requirement_drives); null: driven on its own
-            "drives_of": metrics.get("drives_of"),
-            **_pick(overall),
-        }
-    requirements = dict(sorted(requirements.items()))
     return {
         "emulated": True,
         "run": root.name,
         **{k: comparison[k] for k in FRAMEWORK_KEYS},
-        "requirements": requirements,
+        "requirements": requirements_of(root / "requirements"),
         "in_loop_classifier": comparison["in_loop_classifier"],
         # the one levels artefact every stage read (scenarios stage): definition, retest
         "levels": (load_json(root / "scenarios" / "metrics.json") or {}).get("levels"),
@@ -216,7 +206,26 @@ def summarise(root: Path) -> dict[str, Any]:
         "paper": {k: v for k, v in PAPER.items() if k != "configurations"},
         # reproduce --full: the same comparison on 300 test routes of 2 min (else null)
         "at_scale": compare_frameworks(root / AT_SCALE) if (root / AT_SCALE).is_dir() else None,
+        # reproduce --full: A1..A8 on 50 test routes of 2 min each (else null)
+        "requirements_at_scale": requirements_of(root / REQUIREMENTS_AT_SCALE)
+        if (root / REQUIREMENTS_AT_SCALE).is_dir()
+        else None,
     }
+
+
+def requirements_of(folder: Path) -> dict[str, Any]:
+    """{requirement: threshold, drives_of and the pooled figures} of a requirements stage
+    folder (one job per requirement A1..A8)."""
+    requirements = {}
+    for name, metrics in load_jobs(folder).items():
+        requirements[name] = {
+            "threshold": metrics["perception"]["requirement"],
+            # the requirement whose drives these are (the same configuration at every
+            # level, enead.pipeline.requirement_drives); null: driven on its own
+            "drives_of": metrics.get("drives_of"),
+            **_pick(metrics["test"]["overall"]),
+        }
+    return dict(sorted(requirements.items()))
 
 
 def diagnose(root: Path, summary: dict[str, Any]) -> dict[str, Any]:
