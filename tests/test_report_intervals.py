@@ -309,3 +309,10 @@ def test_a_dr_gain_made_by_crashed_drives_fails_its_premise(tmp_path):
         e.update(collided=False, ene_d_steady=15.0)
     same = premises(None, None, None, interval_claims({"enead": enead, "auto": auto}, PAPER))
     assert same["dr_increase_vs_auto_pct"][1]["holds"] is True
+    # a band whose every pair crashed: the whole drives cannot judge it, so not measured
+    high = route_episodes(rng, 6, ene_p=0.3, ene_d=15.0, band="high")
+    crashed = [dict(e, collided=True) for e in high]
+    claims = interval_claims({"enead": enead + high, "auto": auto + crashed}, PAPER)
+    (_, whole_drives) = premises(None, None, None, claims)["dr_increase_vs_auto_pct"]
+    assert whole_drives["holds"] is None
+    assert whole_drives["measured"]["verdict on them"].startswith("none (a band with too few")

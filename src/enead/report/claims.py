@@ -212,13 +212,17 @@ def whole_drives_premise(claims: dict[str, Any]) -> dict[str, Any]:
     """The DR verdict does not rest on the drives a collision cut short: judged on the
     route pairs where neither drive ended in a collision, it is the same verdict."""
     whole = claims.get("dr_increase_vs_auto_pct_whole_drives")
-    full = (claims.get("dr_increase_vs_auto_pct") or {}).get("verdict")
+    full = claims.get("dr_increase_vs_auto_pct") or {}
+    # judged on the same bands, or not at all (a band whose every pair crashed)
+    verdict = None
+    if whole is not None and set(whole["bands"]) == set(full.get("bands", {})):
+        verdict = whole["verdict"]
     measured = None
     if whole is not None:
         measured = {
             "pairs": whole["pairs"],
             "pairs without a collision": whole["whole_pairs"],
-            "verdict on them": whole["verdict"] or "none (a band without such a pair)",
+            "verdict on them": verdict or "none (a band with too few such pairs)",
             **{
                 f"{band} change on them (%)": c["estimate"]
                 for band, c in whole["bands"].items()
@@ -230,7 +234,7 @@ def whole_drives_premise(claims: dict[str, Any]) -> dict[str, Any]:
         "judged on the route pairs where neither EneAD's nor Auto's drive ended in a "
         "collision, it is the same",
         "measured": measured,
-        "holds": None if whole is None or whole["verdict"] is None else whole["verdict"] == full,
+        "holds": None if verdict is None else verdict == full.get("verdict"),
         "if_not": "the DR verdict depends on which framework's drives crashed (a crashed "
         "drive ends early, over a part of its route, at the speed it had), not on the "
         "energy per km of driving the routes alone",
