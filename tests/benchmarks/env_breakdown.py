@@ -21,6 +21,7 @@ import sys
 import tempfile
 import time
 
+import libsumo
 import numpy as np
 from throughput_env import drive_randomly, throughput_env  # this folder (a script)
 
@@ -31,11 +32,15 @@ import enead.perception.tracking as tracking
 import enead.world.clip as clip
 import enead.world.kinematic_ego as kinematic_ego
 import enead.world.sim as sim
+import enead.world.window as window
 
 spent: dict[str, float] = collections.defaultdict(float)
+calls: collections.Counter = collections.Counter()
 
 
 def timed(owner, name: str, label: str | None = None) -> None:
+    """Wrap ``owner.name`` with a timer: its seconds into ``spent``, its calls into ``calls``
+    (under ``label``). Also training_breakdown.py's."""
     original = getattr(owner, name)
 
     @functools.wraps(original)
@@ -45,6 +50,7 @@ def timed(owner, name: str, label: str | None = None) -> None:
             return original(*args, **kwargs)
         finally:
             spent[label or name] += time.perf_counter() - start
+            calls[label or name] += 1
 
     setattr(owner, name, wrapper)
 
@@ -59,6 +65,8 @@ def main(steps: int = 1000, ground_truth: bool = False, kinematic: bool = False)
         (tracking.ObjectTracker, "update", "tracker"),
         (env_module, "surroundings", "slots (perceived and true)"),
         (sim.HighwaySimulation, "step", "SUMO step"),
+        (libsumo, "simulationStep", "  libsumo.simulationStep"),
+        (window.TrafficWindow, "maintain", "  the traffic window's controller"),
         (sim.HighwaySimulation, "neighbours", "SUMO neighbours"),
         (sim.HighwaySimulation, "ego_state", "SUMO ego state"),
         (sim.HighwaySimulation, "apply_ego_control", "SUMO control"),

@@ -30,19 +30,21 @@ def main(folder: Path) -> None:
     print("|---|---|---|---|---|---|")
     for name in sorted(jobs):
         mine = usable(jobs[name]["episodes"])
+        compared = [
+            intervals.compare(mine, theirs, metric, comparison)
+            for metric, comparison in (
+                ("ene_p", "ratio"),
+                ("dr_steady", "pct_change"),
+                ("collision_share", "difference"),
+            )
+        ]
         cells = []
-        for metric, comparison in (
-            ("ene_p", "ratio"),
-            ("dr_steady", "pct_change"),
-            ("collision_share", "difference"),
-        ):
-            c = intervals.compare(mine, theirs, metric, comparison)
+        for c in compared:
             low, high = c["ci95"]
             bounds = "" if low is None else f" [{low:.3g}, {high:.3g}]"
             cells.append(f"{c['estimate']:.3g}{bounds}")
-        pairs = intervals.compare(mine, theirs, "ene_p", "ratio")["pairs"]
         drives = jobs[name].get("drives_of") or name
-        print(f"| {name} | {drives} | {pairs} | " + " | ".join(cells) + " |")
+        print(f"| {name} | {drives} | {compared[0]['pairs']} | " + " | ".join(cells) + " |")
 
 
 if __name__ == "__main__":

@@ -124,11 +124,11 @@ class PerceptionStream:
         out = filled.select(filled.frame == 1)
         if self.configuration.interpolation == "prediction":
             predicted, offset = self._predicted_keys(index)
-            if index == key_index + 1 and predicted is not None:
-                # the network predicts every horizon of an object at once, so its FLOPs
-                # count once per key frame: the latest key frame's share of the window's
-                self.flops += predicted.flops * len(key) / (offset + len(key))
             if predicted is not None:
+                if index == key_index + 1:
+                    # the network predicts every horizon of an object at once, so its FLOPs
+                    # count once per key frame: the latest key frame's share of the window's
+                    self.flops += predicted.flops * len(key) / (offset + len(key))
                 n = len(out)
                 predicted.place(
                     out,

@@ -233,15 +233,21 @@ def _update_tracks(
         )
         scores[row], seen[row] = previous_score[a], seen_s[a]
     tracks_xyz, tracks_velocity, tracks_yaw = tracks_xyz[:n], tracks_velocity[:n], tracks_yaw[:n]
-    # the policy's view: every track in the ego frame
+    tracks = (tracks_xyz, tracks_velocity, tracks_yaw, size, classes, attributes, scores, seen)
+    return (tracks, *_in_ego_frame(tracks_xyz, tracks_velocity, tracks_yaw, ego_xy, heading))
+
+
+@numba.njit(cache=True)
+def _in_ego_frame(xyz, velocity, yaw, ego_xy, heading):
+    """The policy's view: tracks (global axes) in the ego frame of pose (ego_xy, heading)."""
+    n = len(yaw)
     cos, sin = math.cos(heading), math.sin(heading)
     out_xyz, out_velocity, out_yaw = np.empty((n, 3)), np.empty((n, 2)), np.empty(n)
     for i in range(n):
-        x, y = tracks_xyz[i, 0] - ego_xy[0], tracks_xyz[i, 1] - ego_xy[1]
-        vx, vy = tracks_velocity[i, 0], tracks_velocity[i, 1]
+        x, y = xyz[i, 0] - ego_xy[0], xyz[i, 1] - ego_xy[1]
+        vx, vy = velocity[i, 0], velocity[i, 1]
         out_xyz[i, 0], out_xyz[i, 1] = cos * x + sin * y, -sin * x + cos * y
-        out_xyz[i, 2] = tracks_xyz[i, 2]
+        out_xyz[i, 2] = xyz[i, 2]
         out_velocity[i, 0], out_velocity[i, 1] = cos * vx + sin * vy, -sin * vx + cos * vy
-        out_yaw[i] = (tracks_yaw[i] - heading + math.pi) % (2.0 * math.pi) - math.pi
-    tracks = (tracks_xyz, tracks_velocity, tracks_yaw, size, classes, attributes, scores, seen)
-    return tracks, out_xyz, out_velocity, out_yaw
+        out_yaw[i] = (yaw[i] - heading + math.pi) % (2.0 * math.pi) - math.pi
+    return out_xyz, out_velocity, out_yaw

@@ -102,15 +102,13 @@ def markdown(rows: list[dict[str, Any]], sizes: dict[str, int]) -> list[str]:
 def premises_markdown(samples: dict[str, dict[str, Any]]) -> list[str]:
     """Whether each claim's premises (summary.json ``targets.<claim>.rests_on``) hold in
     each sample: holds, fails, or not measured."""
-    names = list(samples)
+    names, state = list(samples), {True: "holds", False: "**fails**", None: "not measured"}
     rows: dict[tuple[str, str], dict[str, str]] = {}
     for name, targets in samples.items():
         for key, target in targets.items():
             for premise in target.get("rests_on", []):
-                state = {True: "holds", False: "**fails**", None: "not measured"}
-                rows.setdefault((LABELS.get(key, key), premise["premise"]), {})[name] = state[
-                    premise["holds"]
-                ]
+                row = rows.setdefault((LABELS.get(key, key), premise["premise"]), {})
+                row[name] = state[premise["holds"]]
     if not rows:
         return []
     cells = [[claim, text, *(v.get(n, "-") for n in names)] for (claim, text), v in rows.items()]
