@@ -133,3 +133,28 @@ def test_a_seed_trains_the_same_run_again_with_the_env_in_process(tmp_path):
     assert (tmp_path / "first" / "policy.pt").read_bytes() == (
         tmp_path / "second" / "policy.pt"
     ).read_bytes()
+
+
+def test_a_run_trains_under_the_shield_and_counts_what_it_changed(tmp_path):
+    """decision.training.shield: the collector acts under the shield's checks (here both:
+    the longitudinal cap changes many commands), metrics.json names them and counts the
+    collected steps whose action the shield changed; an unknown check is refused at start,
+    naming the key and the allowed checks."""
+    done = run(
+        tmp_path / "shielded",
+        "decision.training.shield=[longitudinal,lane_change]",
+        "decision.training.collector_process=false",
+        "decision.eval_ground_truth=false",
+        "decision.eval_shielded=false",
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    training = json.loads((tmp_path / "shielded" / "metrics.json").read_text())["training"]
+    assert training["shield"] == ["longitudinal", "lane_change"]
+    assert 0 < training["shield_overrides"] <= training["frames"]
+    refused = run(tmp_path / "bad", "decision.training.shield=[brakes]")
+    assert refused.returncode != 0
+    message = refused.stderr + refused.stdout
+    assert (
+        "decision.training.shield: ['brakes'] not a check" in message and "lane_change" in message
+    )
+    assert not (tmp_path / "bad" / "metrics.json").exists()

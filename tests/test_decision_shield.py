@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from tensordict import TensorDict
 from torch import nn
 
 from enead.decision.agents.shield import Shielded, ShieldSettings
@@ -147,3 +148,97 @@ def test_in_sumo_the_shield_keeps_a_full_throttle_policy_from_crashing(tmp_path)
             collided[name].append(info["episode"]["collided"])
     env.close()
     assert collided == {"unshielded": [True] * 3, "shielded": [False] * 3}
+
+
+class ChangesRight(nn.Module):
+    """A warm-up driver that always changes to the right at full throttle."""
+
+    def forward(self, observation, action_mask):
+        params = torch.zeros(observation.shape[:-1] + (3, 2))
+        params[..., 1] = 1.0
+        return torch.full(observation.shape[:-1], 2, dtype=torch.int64), params
+
+
+def under_shield_module(agent: str, checks=("lane_change",)):
+    from enead.decision.module import DecisionModule
+    from enead.decision.observation import OBSERVATION_SIZE
+
+    settings = ShieldSettings.with_checks(checks)
+    sizes = dict(total_frames=10, frames_per_batch=2, updates_per_frame=0.0, learn_start=100)
+    return DecisionModule(
+        {"name": agent},
+        OBSERVATION_SIZE,
+        3,
+        2,
+        warmup_frames=10,  # the warm-up driver acts: ChangesRight
+        rule_driver=ChangesRight(),
+        shield=lambda acting: Shielded(acting, settings, RANGE_M, SCALE),
+        **sizes,
+    )
+
+
+def collected(module) -> TensorDict:
+    """Two collected steps: the right lane blocked alongside, then free; the episode ends."""
+    rows = [rule_observation(25.0, 30.0, right_front=(-1.0, 0.0)), rule_observation(25.0, 30.0)]
+    batch = TensorDict(
+        {"observation": torch.stack(rows), "action_mask": torch.ones(2, 3, dtype=torch.int8)}, [2]
+    )
+    batch = module.policy(batch)
+    batch["next"] = TensorDict(
+        {
+            "observation": torch.stack(rows),
+            "action_mask": torch.ones(2, 3, dtype=torch.int8),
+            "reward": torch.zeros(2, 1),
+            "done": torch.tensor([[False], [True]]),
+            "terminated": torch.tensor([[False], [True]]),
+        },
+        [2],
+    )
+    return batch
+
+
+@pytest.mark.parametrize("agent", ["enead", "pddpg"])
+def test_training_under_the_shield_stores_the_executed_action(agent):
+    """The collector acts under the shield: into the blocked lane it keeps (1), into the
+    free one it changes (2); the transitions stored are those executed actions, and the
+    steps it overrode are marked and counted. P-DDPG's collapsed action is the executed one
+    (scores one-hot at the executed lane, then its parameters)."""
+    from enead.decision.agents.shield import OVERRODE
+
+    module = under_shield_module(agent)
+    batch = collected(module)
+    assert batch["lane"].tolist() == [1, 2]
+    assert batch[OVERRODE].tolist() == [True, False]
+    stored = module.transitions(batch)
+    assert stored["lane"].tolist() == [1, 2]
+    if agent == "pddpg":
+        scores = stored["collapsed_action"][:, :3]
+        assert scores.tolist() == [[-1.0, 1.0, -1.0], [-1.0, -1.0, 1.0]]
+        assert torch.equal(stored["collapsed_action"][:, 3:], stored["params"].flatten(-2))
+    module._log_episodes = lambda batch: None  # Lightning's log() needs a trainer
+    module.log = lambda *args, **kwargs: None
+    module._train_on(batch)
+    assert module.shield_overrides == 1 and len(module.buffer) == 2
+
+
+def test_training_under_the_longitudinal_cap_stores_the_capped_command():
+    module = under_shield_module("enead", checks=("longitudinal",))
+    close = rule_observation(25.0, 30.0, own_front=(8.0, -8.0))
+    batch = module.policy(
+        TensorDict({"observation": close[None], "action_mask": torch.ones(1, 3)}, [1])
+    )
+    assert int(batch["lane"][0]) == 2  # no lane check: the change goes through
+    assert float(batch["params"][0, 2, 1]) < 1.0  # the executed slot's command capped
+    assert torch.all(batch["params"][0, :2, 1] == 1.0)
+
+
+def test_training_under_an_unknown_check_is_refused_with_the_allowed_ones():
+    from enead.config import ConfigError, validate_node
+    from enead.decision.gym_experiment import Settings as GymSettings
+    from enead.decision.training import TrainingSettings
+
+    with pytest.raises(ConfigError, match=r"decision.training.shield.*'brakes'.*lane_change"):
+        validate_node({"shield": ["brakes"]}, TrainingSettings, "decision.training")
+    # on another env the shield has no driving observation to read
+    with pytest.raises(ConfigError, match=r"decision.training.shield.*unshielded"):
+        validate_node({"training": {"shield": ["lane_change"]}}, GymSettings, "decision")

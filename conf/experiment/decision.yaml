@@ -18,6 +18,7 @@ decision:
     warmup_frames: 10000
     learn_start: 1000
     collector_process: true   # the env steps in its own process beside the learner
+    shield: []   # the paper's: trains unshielded; [lane_change] trains under the shield's gap check
   eval_workers: 2
   eval_ground_truth: true   # drive the test routes once more on ground truth (what perception costs)
   eval_shielded: true   # and once under the safety shield (beyond the paper; not in its table)

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -22,31 +22,18 @@ import torch
 
 from enead.config.schemas import spec
 from enead.decision.agents import AgentSettings
+from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
 from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.metrics import aggregate, without_scored_boxes
 from enead.decision.route_plan import RoutePlan
+from enead.decision.training import TrainingSettings, decision_module, train_module
 from enead.utils.progress import Progress
 from enead.utils.run import RunContext
 
 log = logging.getLogger(__name__)
 
 CONFIG_KEY = "decision"
-
-
-@dataclass
-class TrainingSettings:
-    total_frames: int = spec(150_000, help="environment steps of training", min=0)
-    frames_per_batch: int = spec(100, help="steps collected per training step", min=1)
-    updates_per_frame: float = spec(0.5, help="gradient updates per collected step", min=0.0)
-    warmup_frames: int = spec(5_000, help="first steps driven by the rule driver", min=0)
-    learn_start: int = spec(1_000, help="transitions stored before the first update", min=1)
-    collector_process: bool = spec(
-        True, help="step the environment in its own process, beside the learner"
-    )
-    checkpoint_every: int = spec(
-        2_000, help="optimizer steps between checkpoints (Lightning's global step)", min=1
-    )
 
 
 @dataclass
@@ -123,70 +110,6 @@ class EnvFactory:
         return wrapped
 
 
-def _frame_progress(label: str):
-    """Frames of the budget with an ETA, on the terminal and in train.log (Lightning's own
-    bar cannot know a collector's length: it read "Epoch 0/-2 12/-- -:--:--")."""
-    from enead.utils.progress import lightning_progress
-
-    return lightning_progress(
-        label,
-        "frames",
-        total=lambda trainer, module: module.total_frames,
-        done=lambda trainer, module: module.frames,
-        bar=True,
-        shown=lambda trainer: {
-            name.removeprefix("train/"): float(value)
-            for name, value in trainer.progress_bar_metrics.items()
-            if name != "train/frames"
-        },
-    )
-
-
-def _trainer(context: RunContext, training: TrainingSettings, label: str, callbacks: list):
-    import warnings
-
-    import pytorch_lightning as pl
-    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
-
-    # Expected here, so not worth a page of log each run: checkpoints hold the state after
-    # the step's updates (what resuming needs), and the target networks are soft-updated by
-    # the module itself (agents.losses.soft_update), not by a torchrl updater.
-    warnings.filterwarnings("ignore", message="Using ModelCheckpoint with manual optimization")
-    warnings.filterwarnings("ignore", message="No target network updater has been associated")
-
-    loggers = [
-        CSVLogger(context.output_dir, name="logs"),
-        TensorBoardLogger(context.output_dir, name="tensorboard"),
-    ]
-    for logger in loggers:
-        context.on_close(lambda logger=logger: logger.finalize("finished"))
-    checkpoints = context.output_dir / "checkpoints"
-    trainer = pl.Trainer(
-        max_epochs=-1,  # the module stops at its frame budget
-        logger=loggers,
-        default_root_dir=context.output_dir,
-        callbacks=[
-            pl.callbacks.ModelCheckpoint(
-                dirpath=checkpoints,
-                every_n_train_steps=training.checkpoint_every,
-                save_last=True,
-                save_top_k=1,
-                # a resumed run keeps writing last.ckpt (Lightning would start last-v1.ckpt
-                # beside the one it resumed from, and a second resume would go back to that)
-                enable_version_counter=False,
-            ),
-            _frame_progress(label),
-            *callbacks,
-        ],
-        accelerator="cpu",
-        devices=1,
-        enable_progress_bar=False,  # _frame_progress() shows the frames with their total
-        enable_model_summary=False,
-        log_every_n_steps=10,
-    )
-    return trainer, checkpoints / "last.ckpt"
-
-
 def build_module(settings: Settings, context: RunContext):
     from torchrl.collectors import Collector
 
@@ -213,7 +136,19 @@ def build_module(settings: Settings, context: RunContext):
         settings.training,
         make_collector,
         rule_driver(settings, context),
+        shield=training_shield(settings, context),
     )
+
+
+def training_shield(settings: Settings, context: RunContext):
+    """What wraps the collector's policy in the shield's ``decision.training.shield`` checks
+    (``decision.shield``'s thresholds); None when training is unshielded (the paper's)."""
+    checks = settings.training.shield
+    if not checks:
+        return None
+    shield = replace(settings.shield, **{check: check in checks for check in SHIELD_CHECKS})
+    range_m = context.shared["world"].sensor.range_m
+    return lambda acting: Shielded(acting, shield, range_m, settings.env.accel_scale_mps2)
 
 
 def rule_driver(settings: Settings, context: RunContext):
@@ -226,32 +161,6 @@ def rule_driver(settings: Settings, context: RunContext):
         settings.agent.rule,
         range_m=context.shared["world"].sensor.range_m,
         accel_scale_mps2=settings.env.accel_scale_mps2,
-    )
-
-
-def decision_module(
-    agent: AgentSettings,
-    spaces: tuple[int, int, int],
-    training: TrainingSettings,
-    make_collector,
-    rule_driver=None,
-):
-    """The agent's LightningModule for ``spaces`` (observation size, K, P) with the training
-    budget's sizes; ``rule_driver``: the env's rule policy, where it has one (the driving
-    env's: :func:`rule_driver`)."""
-    from enead.decision.module import DecisionModule
-
-    t = training
-    return DecisionModule(
-        asdict(agent),
-        *spaces,
-        total_frames=t.total_frames,
-        frames_per_batch=t.frames_per_batch,
-        updates_per_frame=t.updates_per_frame,
-        warmup_frames=t.warmup_frames,
-        learn_start=t.learn_start,
-        make_collector=make_collector,
-        rule_driver=rule_driver,
     )
 
 
@@ -411,39 +320,6 @@ def _drive_again(
         **aggregate(drives, context.shared["device"]),
         "collided_routes": [e["route"] for e in drives if e["collided"]],
         "episodes": without_scored_boxes(drives),
-    }
-
-
-def train_module(
-    module,
-    context: RunContext,
-    training: TrainingSettings,
-    *,
-    label: str = "decision training",
-    callbacks: tuple = (),
-) -> dict[str, Any]:
-    """Train ``module`` to its frame budget with Lightning, resuming from the run
-    directory's last checkpoint; the training summary for metrics.json."""
-    if not (module.settings.learns and training.total_frames > 0):
-        return {"frames": 0, "updates": 0, "seconds": 0.0}
-    trainer, last = _trainer(context, training, label, list(callbacks))
-    if last.is_file():
-        module.resume_from(last)
-    if module.frames < training.total_frames:
-        started = time.perf_counter()
-        trainer.fit(module)
-        module.training_seconds += time.perf_counter() - started
-        # the finished state as well: rerunning a finished run then evaluates its network
-        # instead of retraining it from the last periodic checkpoint
-        trainer.save_checkpoint(last)
-    else:
-        log.info("training finished at frame %d already: evaluating its network", module.frames)
-    return {
-        "frames": module.frames,
-        "updates": module.updates,
-        "seconds": module.training_seconds,
-        "buffer": len(module.buffer),
-        "collector_restarts": module.collector_restarts,
     }
 
 

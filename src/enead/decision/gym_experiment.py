@@ -31,7 +31,7 @@ import torch
 from enead.config.schemas import spec
 from enead.decision import PARAM_TARGET_ID
 from enead.decision.agents import AgentSettings
-from enead.decision.experiment import TrainingSettings, decision_module, train_module
+from enead.decision.training import TrainingSettings, decision_module, train_module
 from enead.utils.run import RunContext
 from enead.utils.stats import mean_ci95
 
@@ -66,6 +66,12 @@ class Settings:
     def __post_init__(self) -> None:
         from enead.decision.wrappers import check_spaces
 
+        if self.training.shield:
+            raise ValueError(
+                f"decision.training.shield = {self.training.shield}: the safety shield reads "
+                "the driving env's observation, so an agent trains on another env unshielded "
+                "(allowed: [])"
+            )
         try:
             gym.spec(self.env_id)
         except Exception as error:  # unknown id, or a module:Id whose module does not import

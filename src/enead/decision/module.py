@@ -34,6 +34,7 @@ from enead.decision.agents.networks import (
 )
 from enead.decision.agents.policy import GreedyPolicy, PDDPGPolicy, PDQNPolicy, RandomPolicy
 from enead.decision.agents.rule import RuleDriver
+from enead.decision.agents.shield import OVERRODE, UnderShield
 from enead.decision.observation import OBSERVATION_SIZE
 
 log = logging.getLogger(__name__)
@@ -221,12 +222,15 @@ class DecisionModule(pl.LightningModule):
         learn_start: int,
         rule_driver: RuleDriver | None = None,
         make_collector: Callable[[nn.Module], Any] | None = None,
+        shield: Callable[[nn.Module], nn.Module] | None = None,
     ) -> None:
         """``rule_driver``: the env's rule policy (IDM + MOBIL on the driving env, built by
         its experiment), which warms up the replay buffer and is the ``rule`` agent; None on
-        an env without one (``warmup: auto`` then acts at random)."""
+        an env without one (``warmup: auto`` then acts at random). ``shield``: wraps the
+        collector's policy in the safety shield (``Shielded``) to train under it; the
+        exported policy stays the network's own."""
         super().__init__()
-        self.save_hyperparameters(ignore=["make_collector", "rule_driver"])
+        self.save_hyperparameters(ignore=["make_collector", "rule_driver", "shield"])
         self.automatic_optimization = False
         from enead.config import validate_node
 
@@ -261,14 +265,19 @@ class DecisionModule(pl.LightningModule):
             agent_policy = PDDPGPolicy(actor, choices, params, exploration)
         self.acting = _Acting(agent_policy, rule, warmup_frames if s.learns else 0)
         out_keys = ["lane", "params"] + (["collapsed_action"] if s.name == "pddpg" else [])
+        collecting = self.acting
+        if shield is not None:
+            collecting = UnderShield(shield(self.acting), collapsed=self.acting.collapsed)
+            out_keys = out_keys + [OVERRODE]
         self.policy = TensorDictModule(
-            self.acting, in_keys=["observation", "action_mask"], out_keys=out_keys
+            collecting, in_keys=["observation", "action_mask"], out_keys=out_keys
         )
         self.buffer = ReplayBuffer(
             storage=LazyTensorStorage(s.buffer_size), batch_size=s.batch_size
         )
         self.updates = 0
         self.collector_restarts = 0
+        self.shield_overrides = 0  # collected steps whose action the shield changed
         self.training_seconds = 0.0  # over every run that trained this module (resumes add)
         self._pending: TensorDictBase | None = None
         self._episode_return = 0.0
@@ -364,6 +373,10 @@ class DecisionModule(pl.LightningModule):
         if self.acting.agent is not None:
             self.acting.agent.frames.copy_(self.acting.frames)
         self._log_episodes(batch)
+        if OVERRODE in batch.keys():
+            overrode = batch[OVERRODE].reshape(-1)
+            self.shield_overrides += int(overrode.sum())
+            self.log("train/shield_overrides", overrode.float().mean().item())
         stored = self.transitions(batch)
         if stored is not None:
             self.buffer.extend(stored)
@@ -419,6 +432,7 @@ class DecisionModule(pl.LightningModule):
         checkpoint["replay_buffer"] = self.buffer.state_dict()
         checkpoint["updates"] = self.updates
         checkpoint["collector_restarts"] = self.collector_restarts
+        checkpoint["shield_overrides"] = self.shield_overrides
         checkpoint["training_seconds"] = self.training_seconds
         checkpoint["settings"] = asdict(self.settings)
 
@@ -427,6 +441,7 @@ class DecisionModule(pl.LightningModule):
             self.buffer.load_state_dict(checkpoint["replay_buffer"])
         self.updates = int(checkpoint.get("updates", 0))
         self.collector_restarts = int(checkpoint.get("collector_restarts", 0))
+        self.shield_overrides = int(checkpoint.get("shield_overrides", 0))
         self.training_seconds = float(checkpoint.get("training_seconds", 0.0))
 
     def resume_from(self, path) -> None:

@@ -32,6 +32,7 @@ _SLOT = {name: i for i, name in enumerate(SLOTS)}
 _SIDE = {0: "left", 2: "right"}  # lane decisions that change lanes
 KEEP = 1
 CHECKS = ("longitudinal", "lane_change")  # ShieldSettings' switches, one per check
+OVERRODE = "shield_overrode"  # UnderShield's last output: where the shield changed the action
 
 
 @dataclass
@@ -97,7 +98,12 @@ class Shielded(nn.Module):
 
     @torch.no_grad()
     def forward(self, observation: torch.Tensor, action_mask: torch.Tensor):
-        out = self.policy(observation, action_mask)
+        return self.filter(observation, self.policy(observation, action_mask))
+
+    @torch.no_grad()
+    def filter(self, observation: torch.Tensor, out: tuple):
+        """The policy's outputs ``out`` on ``observation``, made safe (further outputs pass
+        through)."""
         lane = np.array(out[0], dtype=np.int64)
         params = np.array(out[1], dtype=np.float32)  # (..., K, P)
         v, _, gap, speed = perceived_traffic(observation, self.range_m)
@@ -107,6 +113,12 @@ class Shielded(nn.Module):
         if self.settings.longitudinal:
             params = self._capped(lane, params, v, gap, speed)
         return (torch.as_tensor(lane), torch.as_tensor(params), *out[2:])
+
+    def overrode(self, out: tuple, safe: tuple) -> torch.Tensor:
+        """Where the shield changed the policy's action (its lane or its parameters)."""
+        lane = torch.as_tensor(out[0]) != safe[0]
+        params = (torch.as_tensor(out[1]) != safe[1]).flatten(-2).any(-1)
+        return lane | params
 
     def _capped(self, lane, params, v, gap, speed):
         """The executed slot's velocity change capped at the leaders' IDM bound."""
@@ -120,3 +132,35 @@ class Shielded(nn.Module):
         safe = np.minimum(command, np.clip(cap / self.accel_scale, -1.0, 1.0))
         np.put_along_axis(params[..., 1], lane[..., None], safe[..., None], axis=-1)
         return params
+
+
+class UnderShield(nn.Module):
+    """A collector's policy under the shield, to train under it: its outputs are the
+    executed, shielded action (what a replay buffer then stores), then ``OVERRODE``: where
+    the shield changed the policy's action. ``collapsed``: the policy's third output is
+    P-DDPG's collapsed action (K scores, then the K x P parameters), rewritten as the
+    executed action's."""
+
+    def __init__(self, shielded: Shielded, collapsed: bool = False) -> None:
+        super().__init__()
+        self.shielded, self.collapsed = shielded, collapsed  # around the collector's policy
+
+    def forward(self, observation, action_mask):
+        out = self.shielded.policy(observation, action_mask)
+        safe = self.shielded.filter(observation, out)
+        if self.collapsed:
+            safe = (*safe[:2], _collapsed(out[2], out[0], *safe[:2]), *safe[3:])
+        return (*safe, self.shielded.overrode(out, safe))
+
+
+def _collapsed(collapsed, lane, safe_lane, safe_params):
+    """P-DDPG's collapsed action (scores, then the flat parameters) of the executed action:
+    unchanged where the shield left the action alone; else scores one-hot at the executed
+    lane (+1, -1 elsewhere, as the warm-up's rule actions are stored) and its parameters."""
+    collapsed = torch.as_tensor(collapsed).clone()
+    changed_lane = torch.as_tensor(lane) != safe_lane
+    choices = safe_params.shape[-2]
+    one_hot = torch.nn.functional.one_hot(safe_lane, choices).to(collapsed.dtype) * 2.0 - 1.0
+    scores = torch.where(changed_lane[..., None], one_hot, collapsed[..., :choices])
+    flat = safe_params.flatten(-2).to(collapsed.dtype)
+    return torch.cat([scores, flat], dim=-1)
