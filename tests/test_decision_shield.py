@@ -242,3 +242,21 @@ def test_training_under_an_unknown_check_is_refused_with_the_allowed_ones():
     # on another env the shield has no driving observation to read
     with pytest.raises(ConfigError, match=r"decision.training.shield.*unshielded"):
         validate_node({"training": {"shield": ["lane_change"]}}, GymSettings, "decision")
+
+
+def test_the_documented_shield_overrides_compose(compose_cfg):
+    """docs/decision.md's overrides: one check of the evaluation's shield off, training
+    under the lane-change check (before 2026-12-25 decision.shield was not in the config,
+    so `decision.shield.longitudinal=false` was refused)."""
+    from enead.config import validate_node
+    from enead.decision.training import TrainingSettings
+
+    cfg = compose_cfg(
+        "+experiment=decision",
+        "decision.shield.longitudinal=false",
+        "decision.training.shield=[lane_change]",
+    )
+    shield = validate_node(cfg.decision.shield, ShieldSettings, "decision.shield")
+    assert shield.longitudinal is False and shield.lane_change is True
+    training = validate_node(cfg.decision.training, TrainingSettings, "decision.training")
+    assert training.shield == ["lane_change"]

@@ -172,3 +172,13 @@ def test_the_interval_over_training_seeds_covers_the_seed_to_seed_spread(tmp_pat
     assert over_seeds["clusters"] == 2 and over_seeds["reading"] == "not distinguishable"
     low, high = over_seeds["ci95"]
     assert low < -0.05 and high > 0.15  # reaches towards each seed's own difference
+
+
+def test_a_difference_reads_lower_or_higher_only_where_its_interval_excludes_0():
+    """Equal drives pair to [0, 0]: no difference (it read "lower" before 2026-12-25)."""
+    assert ablation.reading([0.0, 0.0]) == intervals.UNDECIDED
+    assert ablation.reading([-0.27, 0.0]) == intervals.UNDECIDED
+    assert ablation.reading([0.0, 0.3]) == intervals.UNDECIDED
+    assert ablation.reading([-0.27, -0.01]) == ablation.LOWER
+    assert ablation.reading([0.01, 0.3]) == ablation.HIGHER
+    assert ablation.reading([None, None]) is None

@@ -22,3 +22,6 @@ decision:
   eval_workers: 2
   eval_ground_truth: true   # drive the test routes once more on ground truth (what perception costs)
   eval_shielded: true   # and once under the safety shield (beyond the paper; not in its table)
+  shield:   # the safety shield's checks (enead.decision.agents.shield; its thresholds: +decision.shield.KEY)
+    longitudinal: true
+    lane_change: true

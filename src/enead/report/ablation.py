@@ -99,9 +99,13 @@ def _training_seed(episode: dict[str, Any]) -> Any:
 
 
 def reading(ci95: list[float | None]) -> str | None:
-    """What a difference's interval says against 0: lower, higher or not distinguishable."""
-    said = intervals.verdict(ci95, 0.0, "<=")
-    return {intervals.MET: LOWER, intervals.NOT_MET: HIGHER}.get(said, said)
+    """What a difference's interval says against 0: lower or higher where it excludes 0,
+    else not distinguishable (an interval ending at 0, or [0, 0] where every pair is equal,
+    is not a difference; before 2026-12-25 either read as lower); None without one."""
+    if intervals.verdict(ci95, 0.0, "<=") is None:
+        return None
+    low, high = ci95
+    return LOWER if high < 0.0 else HIGHER if low > 0.0 else intervals.UNDECIDED
 
 
 def ablation(variants: dict[str, list[dict[str, Any]]], baseline: str) -> dict[str, Any]:
