@@ -110,4 +110,16 @@ def test_wheel_ships_the_sweeper_plugin_and_hydra_finds_it(wheel, tmp_path):
     assert done.returncode == 0, done.stderr[-2000:]
     sweepers = done.stdout.split("Sweeper:")[1].split("Profiling")[0]
     assert "EneadBOSweeper" in sweepers
-    assert "hydra_plugins.enead_bo_sweeper.sweeper " in done.stdout  # its module, scanned
+    # The class Hydra discovers comes from the wheel. (Not read from --info's profiling table:
+    # Hydra hides modules that took under 0.5 ms to import, so that check failed on fast CPUs.)
+    _, found = _python_from_wheel(wheel, tmp_path, "-c", _DISCOVERED_SWEEPER_FILE)
+    assert found.stdout.strip().startswith(str(site)), found.stderr[-2000:]
+
+
+_DISCOVERED_SWEEPER_FILE = """
+import sys
+from hydra.core.plugins import Plugins
+from hydra.plugins.sweeper import Sweeper
+(cls,) = [c for c in Plugins.instance().discover(Sweeper) if c.__name__ == "EneadBOSweeper"]
+print(sys.modules[cls.__module__].__file__)
+"""

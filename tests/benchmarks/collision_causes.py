@@ -129,6 +129,7 @@ def drive(env: DrivingEnv, policy, route: int, seed: int) -> tuple[list[dict], d
                     "closing_mps": closing,
                     "perceived_gap_m": perceived_gap,
                     "reward": reward,
+                    "rewards": info["rewards"],  # each term before its weight
                 }
             )
     return trace, info["episode"]
@@ -187,7 +188,8 @@ def explain(trace: list[dict], episode: dict, settings: EnvSettings, gamma: floa
     }
 
 
-def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str = "") -> dict:
+def open_test_env(run_dir: Path, ground_truth: bool) -> tuple[DrivingEnv, EnvSettings, dict, dict]:
+    """The run's test env (on ground truth if asked), its settings, shared groups, agent."""
     env_settings, shared, cache_dir, agent = run_settings(run_dir)
     if ground_truth:
         perception = replace(env_settings.perception, mode="ground_truth")
@@ -202,6 +204,11 @@ def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str =
         cache_dir=cache_dir,
         levels=shared["levels"],
     )
+    return env, env_settings, shared, agent
+
+
+def analyse(run_dir: Path, ground_truth: bool, shield: bool = False, only: str = "") -> dict:
+    env, env_settings, shared, agent = open_test_env(run_dir, ground_truth)
     policy, gamma = load_policy(run_dir / "policy.pt"), float(agent.get("gamma", 0.9))
     if shield:
         range_m = shared["world"].sensor.range_m

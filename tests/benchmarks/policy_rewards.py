@@ -20,75 +20,44 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
-import torch
-from collision_causes import run_settings  # this folder (a script)
+from collision_causes import drive, open_test_env  # this folder (a script)
 
-from enead.decision.env import DrivingEnv
 from enead.decision.module import load_policy
 from enead.decision.reward import TERMS
 
 
-def drive_rewards(env: DrivingEnv, policy, route: int, gamma: float) -> dict:
-    """One greedy drive: its weighted terms per step, discounted returns, speeds, commands."""
-    from torchrl.envs.utils import ExplorationType, set_exploration_type
-
-    observation, _ = env.reset(seed=route, options={"route": route})
-    weights, rows, done = env.settings.reward.weights, [], False
-    limit = env._episode.route.speed_limit_mps
-    with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
-        while not done:
-            lane, params = policy(
-                torch.as_tensor(observation["observation"]),
-                torch.as_tensor(observation["action_mask"]),
-            )[:2]
-            choice = int(lane)
-            action = {"lane": choice, "params": params.numpy().reshape(3, 2)}
-            observation, reward, terminated, truncated, info = env.step(action)
-            done = terminated or truncated
-            terms = [weights.get(t, 0.0) * info["rewards"][t] for t in TERMS]
-            command = float(info["executed_params"][choice, 1])
-            rows.append([*terms, reward, env.backend.ego().speed_mps / limit, command])
-    table = np.asarray(rows)
-    returns = np.zeros(len(table))
-    later = 0.0
-    for i in range(len(table) - 1, -1, -1):  # the episode ends: nothing after the last step
-        later = table[i, len(TERMS)] + gamma * later
-        returns[i] = later
-    return {"table": table, "returns": returns, "collided": bool(terminated)}
-
-
 def analyse(run: Path, routes: int, ground_truth: bool) -> dict:
-    env_settings, shared, cache_dir, agent = run_settings(run)
-    if ground_truth:
-        perception = replace(env_settings.perception, mode="ground_truth")
-        env_settings = replace(env_settings, perception=perception)
-    env = DrivingEnv(
-        env_settings,
-        split="test",
-        world=shared["world"],
-        energy=shared["energy"],
-        zoo=shared["perception"],
-        device=shared["device"],
-        cache_dir=cache_dir,
-        levels=shared["levels"],
-    )
+    env, env_settings, _, agent = open_test_env(run, ground_truth)
     policy, gamma = load_policy(run / "policy.pt"), float(agent.get("gamma", 0.9))
-    drives = [drive_rewards(env, policy, r, gamma) for r in range(min(routes, len(env.routes)))]
+    weights, scale = env_settings.reward.weights, env_settings.accel_scale_mps2
+    rows, returns, collisions = [], [], 0
+    for route in range(min(routes, len(env.routes))):
+        trace, episode = drive(env, policy, route, route)  # the decision stage's seeds
+        limit = env._episode.route.speed_limit_mps
+        collisions += bool(episode.get("collided"))
+        later, ahead = 0.0, []
+        for step in reversed(trace):  # the episode ends: nothing after the last step
+            later = step["reward"] + gamma * later
+            ahead.append(later)
+        returns += ahead
+        rows += [
+            [weights.get(t, 0.0) * s["rewards"][t] for t in TERMS]
+            + [s["reward"], s["speed_mps"] / limit, s["executed_mps2"] / scale]
+            for s in trace
+        ]
     env.close()
-    table = np.concatenate([d["table"] for d in drives])
-    n = len(TERMS)
+    table, n = np.asarray(rows), len(TERMS)
     return {
         "run": str(run),
-        "routes": len(drives),
+        "routes": min(routes, len(env.routes)),
         "steps": len(table),
-        "collisions": sum(d["collided"] for d in drives),
+        "collisions": collisions,
         "terms": {t: float(table[:, i].mean()) for i, t in enumerate(TERMS)},
         "reward": float(table[:, n].mean()),
-        "return": float(np.concatenate([d["returns"] for d in drives]).mean()),
+        "return": float(np.mean(returns)),
         "speed_over_limit": float(table[:, n + 1].mean()),
         "command_mean": float(table[:, n + 2].mean()),
         "command_full_brake": float((table[:, n + 2] <= -0.99).mean()),

@@ -26,7 +26,7 @@ from enead.classifier.dataset import ImageManifest, ImageSetSettings, build_imag
 from enead.classifier.model import EncoderSettings, HeadSettings, McSettings, OptimSettings
 from enead.config.schemas import spec
 from enead.utils.progress import lightning_progress
-from enead.utils.run import RunContext
+from enead.utils.run import RunContext, run_loggers
 
 log = logging.getLogger(__name__)
 
@@ -101,14 +101,8 @@ def resolve_precision(precision: str, accelerator: str) -> str:
 
 def _trainer(context: RunContext, settings: Settings):
     import pytorch_lightning as pl
-    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
 
-    loggers = [
-        CSVLogger(context.output_dir, name="logs"),
-        TensorBoardLogger(context.output_dir, name="tensorboard"),
-    ]
-    for logger in loggers:
-        context.on_close(lambda logger=logger: logger.finalize("finished"))
+    loggers = run_loggers(context)
     checkpoints = context.output_dir / "checkpoints"
     return pl.Trainer(
         max_epochs=settings.epochs,

@@ -22,7 +22,6 @@ import torch
 
 from enead.config.schemas import spec
 from enead.decision.agents import AgentSettings
-from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
 from enead.decision.agents.shield import Shielded, ShieldSettings
 from enead.decision.env import DrivingEnv, EnvSettings
 from enead.decision.metrics import aggregate, without_scored_boxes
@@ -146,7 +145,7 @@ def training_shield(settings: Settings, context: RunContext):
     checks = settings.training.shield
     if not checks:
         return None
-    shield = replace(settings.shield, **{check: check in checks for check in SHIELD_CHECKS})
+    shield = settings.shield.only(checks)
     range_m = context.shared["world"].sensor.range_m
     return lambda acting: Shielded(acting, shield, range_m, settings.env.accel_scale_mps2)
 

@@ -13,8 +13,8 @@ from typing import Any
 
 from enead.config.schemas import spec
 from enead.decision.agents import AgentSettings
-from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
-from enead.utils.run import RunContext
+from enead.decision.agents.shield import check_names
+from enead.utils.run import RunContext, run_loggers
 
 log = logging.getLogger(__name__)
 
@@ -40,11 +40,7 @@ class TrainingSettings:
     )
 
     def __post_init__(self) -> None:
-        unknown = [c for c in self.shield if c not in SHIELD_CHECKS]
-        if unknown:
-            raise ValueError(
-                f"decision.training.shield: {unknown} not a check; allowed: {list(SHIELD_CHECKS)}"
-            )
+        check_names(self.shield, "decision.training.shield")
 
 
 def _frame_progress(label: str):
@@ -70,7 +66,6 @@ def _trainer(context: RunContext, training: TrainingSettings, label: str, callba
     import warnings
 
     import pytorch_lightning as pl
-    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
 
     # Expected here, so not worth a page of log each run: checkpoints hold the state after
     # the step's updates (what resuming needs), and the target networks are soft-updated by
@@ -78,12 +73,7 @@ def _trainer(context: RunContext, training: TrainingSettings, label: str, callba
     warnings.filterwarnings("ignore", message="Using ModelCheckpoint with manual optimization")
     warnings.filterwarnings("ignore", message="No target network updater has been associated")
 
-    loggers = [
-        CSVLogger(context.output_dir, name="logs"),
-        TensorBoardLogger(context.output_dir, name="tensorboard"),
-    ]
-    for logger in loggers:
-        context.on_close(lambda logger=logger: logger.finalize("finished"))
+    loggers = run_loggers(context)
     checkpoints = context.output_dir / "checkpoints"
     trainer = pl.Trainer(
         max_epochs=-1,  # the module stops at its frame budget

@@ -36,7 +36,7 @@ from omegaconf import OmegaConf
 from enead.config import ConfigError
 from enead.config.schemas import spec
 from enead.decision.agents import AGENTS
-from enead.decision.agents.shield import CHECKS as SHIELD_CHECKS
+from enead.decision.agents.shield import check_names
 from enead.decision.env import EnvSettings
 from enead.decision.metrics import aggregate, pooled_nds_per_level, without_scored_boxes
 from enead.pipeline.level_source import ClassifierLoopSettings, ClassifierSourceFactory
@@ -65,11 +65,7 @@ class FrameworkSettings:
     )
 
     def __post_init__(self) -> None:
-        unknown = [c for c in self.shield if c not in SHIELD_CHECKS]
-        if unknown:
-            raise ValueError(
-                f"framework.shield: {unknown} not a check; allowed: {list(SHIELD_CHECKS)}"
-            )
+        check_names(self.shield, "framework.shield")
 
 
 @dataclass

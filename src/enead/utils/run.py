@@ -58,6 +58,20 @@ class RunContext:
                 log.exception("closing %r failed", close)
 
 
+def run_loggers(context: RunContext) -> list:
+    """Lightning's CSV and TensorBoard loggers in the run directory (logs/, tensorboard/),
+    finalised when the run closes."""
+    from pytorch_lightning.loggers import CSVLogger, TensorBoardLogger
+
+    loggers = [
+        CSVLogger(context.output_dir, name="logs"),
+        TensorBoardLogger(context.output_dir, name="tensorboard"),
+    ]
+    for logger in loggers:
+        context.on_close(lambda logger=logger: logger.finalize("finished"))
+    return loggers
+
+
 def standard_start_method() -> None:
     """Give a job's own child processes a standard start method inside a joblib worker.
 

@@ -18,7 +18,7 @@ Each check can be switched off (``longitudinal``, ``lane_change``) to measure wh
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -60,7 +60,18 @@ class ShieldSettings:
     @classmethod
     def with_checks(cls, checks) -> ShieldSettings:
         """The default settings with only ``checks`` (names of CHECKS) switched on."""
-        return cls(**{check: check in checks for check in CHECKS})
+        return cls().only(checks)
+
+    def only(self, checks) -> ShieldSettings:
+        """These settings' thresholds with only ``checks`` (names of CHECKS) switched on."""
+        return replace(self, **{check: check in checks for check in CHECKS})
+
+
+def check_names(checks, key: str) -> None:
+    """A clear error naming ``key`` where ``checks`` holds a name that is not a check."""
+    unknown = [c for c in checks if c not in CHECKS]
+    if unknown:
+        raise ValueError(f"{key}: {unknown} not a check; allowed: {list(CHECKS)}")
 
 
 class Shielded(nn.Module):
