@@ -3,6 +3,7 @@
     .venv/bin/python tests/benchmarks/critic_foresight.py RUN_DIR [RUN_DIR ...] [--routes 100]
         [--ground-truth] [--json OUT]
     .venv/bin/python tests/benchmarks/critic_foresight.py --summary OUT.json [OUT.json ...]
+    .venv/bin/python tests/benchmarks/critic_foresight.py --buffer-only RUN_DIR [RUN_DIR ...]
 
 Each RUN_DIR is a P-DQN-family decision run (EneAD, P-DQN, RP-DQN: policy.pt with an actor
 and a critic, config_effective.yaml). Its greedy policy drives the first ``--routes`` test
@@ -23,8 +24,9 @@ that sees it but does not prefer braking points at the value of braking (the hor
 that prefers braking while the policy does not points at the actor; one that does not see
 it points at the value learning. Beside it, the actor's hidden ReLU units that are active on
 at least one visited state (live) and the spread of each output parameter over the states:
-an actor whose units died gives the same parameters whatever it sees. Every perception
-number is emulated.
+an actor whose units died gives the same parameters whatever it sees. Where the run kept
+its checkpoint, the same slopes on the replay buffer's states, the ones the actor trained
+on (``buffer_slopes``). Every perception number is emulated.
 """
 
 from __future__ import annotations
@@ -113,6 +115,43 @@ def actor_units(actor: torch.nn.Module, observations: torch.Tensor) -> dict:
     return {"live_units": live, "output_std": [float(v) for v in outputs.std(0)]}
 
 
+def buffer_slopes(run: Path, parts: int = 3) -> list[dict] | None:
+    """On the states the actor trained on (the replay buffer of checkpoints/last.ckpt, in
+    ``parts`` stretches of collection order), the final critic's slope along the keep-lane
+    acceleration, of the keep head and of the summed heads (what P-DQN's actor loss
+    follows), the actor's keep-lane acceleration there, and the acceleration stored (the
+    executed action, exploration noise included). None without a checkpoint."""
+    path = run / "checkpoints" / "last.ckpt"
+    if not path.is_file():
+        return None
+    saved = torch.load(path, map_location="cpu", weights_only=False)["replay_buffer"]
+    storage, stored = saved["_storage"]["_storage"], int(saved["_storage"]["_len"])
+    own = load_policy(run / "policy.pt").policy
+    index = KEEP * own.params + ACCEL
+    out = []
+    for chunk in np.array_split(np.arange(stored), parts):
+        states = storage["observation"][chunk]
+        x = own.actor(states).detach().requires_grad_(True)
+        q = own.critic(states, x)
+        accel = x.detach()[:, index]
+        (keep,) = torch.autograd.grad(q[:, KEEP].sum(), x, retain_graph=True)
+        (summed,) = torch.autograd.grad(q.sum(), x)
+        executed = storage["params"][chunk][:, KEEP, ACCEL]
+        out.append(
+            {
+                "transitions": [int(chunk[0]), int(chunk[-1]) + 1],
+                "own_slope_brakes": float((keep[:, index] < 0).float().mean()),
+                "summed_slope_brakes": float((summed[:, index] < 0).float().mean()),
+                "summed_slope_mean": float(summed[:, index].mean()),
+                "summed_slope_median": float(summed[:, index].median()),
+                "actor_accel": float(accel.mean()),
+                "stored_accel_mean": float(executed.mean()),
+                "stored_accel_std": float(executed.std()),
+            }
+        )
+    return out
+
+
 def analyse(run: Path, routes: int, ground_truth: bool) -> dict:
     env, _, _, agent = open_test_env(run, ground_truth)
     reader, gamma = CriticReader(load_policy(run / "policy.pt")), float(agent.get("gamma", 0.9))
@@ -167,6 +206,7 @@ def analyse(run: Path, routes: int, ground_truth: bool) -> dict:
         "groups": summary,
         "foresight": foresight,
         "actor": actor_units(reader.actor, torch.stack(reader.seen)),
+        "buffer": buffer_slopes(run),
     }
 
 
@@ -200,7 +240,26 @@ def report(result: dict) -> str:
     for name, g in result["groups"].items():
         cells = [form.format(g[key]) if g["steps"] else "" for _, key, form in COLUMNS]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    if result.get("buffer"):
+        lines += ["", *buffer_lines(result["buffer"])]
     return "\n".join(lines)
+
+
+def buffer_lines(buffer: list[dict]) -> list[str]:
+    lines = ["On the replay buffer (the final networks, in collection order):", ""]
+    lines += [
+        "| transitions | keep head's slope says brake | summed heads' slope says brake "
+        "| summed slope, mean / median | keep-lane accel, actor | stored, mean (std) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for b in buffer:
+        lines.append(
+            f"| {b['transitions'][0]:,}-{b['transitions'][1]:,} | {b['own_slope_brakes']:.2f} "
+            f"| {b['summed_slope_brakes']:.2f} | {b['summed_slope_mean']:+.3f} / "
+            f"{b['summed_slope_median']:+.3f} | {b['actor_accel']:+.3f} "
+            f"| {b['stored_accel_mean']:+.3f} ({b['stored_accel_std']:.3f}) |"
+        )
+    return lines
 
 
 def _last_second(groups: dict, key: str) -> float:
@@ -244,9 +303,18 @@ def main(argv: list[str]) -> None:
     parser.add_argument(
         "--summary", action="store_true", help="RUNS are --json outputs: their summary table"
     )
+    parser.add_argument(
+        "--buffer-only", action="store_true", help="only the slopes on the replay buffer"
+    )
     arguments = parser.parse_args(argv)
     if arguments.summary:
         print(summary_table([r for f in arguments.runs for r in json.loads(f.read_text())]))
+        return
+    if arguments.buffer_only:
+        for run in arguments.runs:
+            buffer = buffer_slopes(run)
+            print(f"{run}:\n\n" + ("\n".join(buffer_lines(buffer)) if buffer else "no checkpoint"))
+            print(flush=True)
         return
     for run in arguments.runs:
         if not (run / "policy.pt").is_file() or not (run / "config_effective.yaml").is_file():
